@@ -30,12 +30,63 @@ def run_files(cfg: RunConfig) -> dict[str, Path]:
     return paths
 
 
-def last_checkpoint(checkpoints: Path) -> Path | None:
+# files transformers writes into every checkpoint, trainer_state.json last; a folder that lacks
+# one of them, or whose trainer_state.json does not parse, was cut off while being saved
+CHECKPOINT_FILES = ("model.safetensors", "optimizer.pt", "scheduler.pt", "trainer_state.json")
+
+
+def _checkpoint_step(p: Path) -> int | None:
+    step = p.name.split("-")[-1]
+    return int(step) if p.name.startswith("checkpoint-") and step.isdigit() else None
+
+
+def checkpoint_complete(p: Path) -> bool:
+    """True when every file of the checkpoint is there and its trainer state names its own step."""
+    if not all((p / name).is_file() for name in CHECKPOINT_FILES) or not list(p.glob("rng_state*.pth")):
+        return False
+    try:
+        state = json.loads((p / "trainer_state.json").read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return False
+    return isinstance(state, dict) and state.get("global_step") == _checkpoint_step(p)
+
+
+def find_checkpoints(checkpoints: Path) -> tuple[Path | None, list[Path]]:
+    """The newest complete checkpoint, and the incomplete ones newer than it (a run killed while
+    saving leaves one)."""
     if not checkpoints.is_dir():
-        return None
-    done = [p for p in checkpoints.glob("checkpoint-*") if p.name.split("-")[-1].isdigit()
-            and (p / "trainer_state.json").is_file()]
-    return max(done, key=lambda p: int(p.name.split("-")[-1]), default=None)
+        return None, []
+    found = sorted((p for p in checkpoints.iterdir() if p.is_dir() and _checkpoint_step(p) is not None),
+                   key=_checkpoint_step, reverse=True)
+    incomplete = []
+    for p in found:
+        if checkpoint_complete(p):
+            return p, incomplete
+        incomplete.append(p)
+    return None, incomplete
+
+
+def last_checkpoint(checkpoints: Path) -> Path | None:
+    return find_checkpoints(checkpoints)[0]
+
+
+def _truncate_log(log: Path, step: int) -> None:
+    """Drop the log rows written after ``step`` (by a run that was killed later), so the resumed
+    run's rows follow on without duplicates."""
+    if not log.is_file():
+        return
+    keep = []
+    for line in log.read_text(encoding="utf-8").splitlines():
+        try:
+            row = json.loads(line)
+        except ValueError:  # a row cut off by the kill
+            continue
+        if isinstance(row, dict) and isinstance(row.get("step"), int) and row["step"] <= step:
+            keep.append(line)
+    from .io import atomic_path
+
+    with atomic_path(log) as tmp:
+        tmp.write_text("".join(f"{line}\n" for line in keep), encoding="utf-8")
 
 
 def _require_inputs(paths: dict[str, Path]) -> None:
@@ -139,15 +190,25 @@ def pretrain(cfg: RunConfig, *, resume: bool = False, progress: bool = True) -> 
         raise InputError(f"train.batch_size={t.batch_size} must divide evenly over {world} processes")
     paths = run_files(cfg)
     _require_inputs(paths)
-    ckpt = last_checkpoint(paths["checkpoints"]) if resume else None
+    ckpt, incomplete = find_checkpoints(paths["checkpoints"]) if resume else (None, [])
     if resume and ckpt is None:
-        raise InputError(f"--resume: no checkpoint under {paths['checkpoints']}")
+        what = f" (only incomplete ones: {', '.join(p.name for p in incomplete)})" if incomplete else ""
+        raise InputError(f"--resume: no complete checkpoint under {paths['checkpoints']}{what}")
+    state.wait_for_everyone()  # every rank has looked before rank 0 removes anything
     if is_main:
         paths["root"].mkdir(parents=True, exist_ok=True)
         save_config(cfg, paths["config"])
         if not resume:
             paths["log"].unlink(missing_ok=True)
             shutil.rmtree(paths["checkpoints"], ignore_errors=True)
+        else:
+            step = _checkpoint_step(ckpt)
+            for p in incomplete:
+                print(f"[tagbert] removing {p.name}: incomplete (the run was stopped while saving it)",
+                      file=sys.stderr)
+                shutil.rmtree(p, ignore_errors=True)
+            _truncate_log(paths["log"], step)
+            print(f"[tagbert] resuming from {ckpt} at step {step}", file=sys.stderr)
     state.wait_for_everyone()
     transformers.logging.set_verbosity_error()
     transformers.utils.logging.disable_progress_bar()
@@ -169,6 +230,11 @@ def pretrain(cfg: RunConfig, *, resume: bool = False, progress: bool = True) -> 
         val_ds = val_ds.shuffle(seed=t.seed).select(range(t.eval_pairs))
     if len(val_ds) < per_device_batch(t, world):
         val_ds = None  # too few held-out pairs for one in-batch evaluation
+    # a fixed widget example for the checkpoints' generated cards, so sentence-transformers does
+    # not sample one with its own progress bar (shown even with --no-progress)
+    model.model_card_data.widget = [{"source_sentence": "highway=primary;lanes=2;oneway=yes",
+                                     "sentences": ["highway=primary;lanes=2;oneway=yes;name=Mannerheimintie",
+                                                   "highway=primary;lanes=3;oneway=yes"]}]
     loss = build_loss(model, cfg, world)
     per_device = per_device_batch(t, world)
     args = _training_args(SentenceTransformerTrainingArguments, paths, t, per_device, val_ds, progress)

@@ -1,8 +1,12 @@
 """The tiny config end to end: prepare, pretrain through the real entry point, load three ways."""
 import json
 import math
+import os
+import shutil
+import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -15,15 +19,24 @@ ROOT = Path(__file__).resolve().parent.parent
 TEXT = "lanes=2;oneway=yes"
 
 
+def pretrain_cmd(run: Path, *extra: str) -> list[str]:
+    """The tiny config through the real entry point, into ``run``. Three checkpoints are kept so
+    that the one at step 10 is still there for the kill-and-resume comparison."""
+    return [sys.executable, str(ROOT / "tagbert/pretrain.py"), "--config", str(ROOT / "configs/tiny.yaml"),
+            "--no-progress", "--set", f"data.out_dir={run}", "--set", "train.save_total_limit=3", *extra]
+
+
 @pytest.fixture(scope="module")
 def tiny_run(tmp_path_factory):
     run = tmp_path_factory.mktemp("tiny") / "run"
-    overrides = [f"data.out_dir={run}"]
-    prepare(load_config(ROOT / "configs/tiny.yaml", overrides), progress=False)
-    proc = subprocess.run([sys.executable, str(ROOT / "tagbert/pretrain.py"), "--config",
-                           str(ROOT / "configs/tiny.yaml"), "--no-progress", "--set", overrides[0]],
-                          capture_output=True, text=True, timeout=900)
+    prepare(load_config(ROOT / "configs/tiny.yaml", [f"data.out_dir={run}"]), progress=False)
+    proc = subprocess.run(pretrain_cmd(run), capture_output=True, text=True, timeout=900)
     assert proc.returncode == 0, proc.stderr[-3000:]
+    # an untouched copy of the uninterrupted run (later tests resume into the run folder)
+    ref = run.parent / "reference"
+    shutil.copytree(run / "checkpoints", ref / "checkpoints")
+    shutil.copy2(run / "train_log.jsonl", ref / "train_log.jsonl")
+    shutil.copy2(run / "model" / "model.safetensors", ref / "model.safetensors")
     return run, proc
 
 
@@ -35,7 +48,7 @@ def test_last_line_is_model_folder_and_run_dir_has_artifacts(tiny_run):
         assert (run / name).is_file(), name
     assert (model / "README.md").read_text().count("{{") == 0  # every template field filled
     ckpts = sorted((run / "checkpoints").glob("checkpoint-*"))
-    assert 1 <= len(ckpts) <= 2  # save_total_limit keeps only the newest
+    assert [c.name for c in ckpts] == ["checkpoint-10", "checkpoint-20", "checkpoint-30"]
 
 
 def test_loss_falls_and_embeddings_differ(tiny_run):
@@ -79,9 +92,7 @@ def test_three_loaders_give_the_same_vector(tiny_run):
 
 def test_resume_continues_from_checkpoint(tiny_run, tmp_path):
     run, _ = tiny_run
-    proc = subprocess.run([sys.executable, str(ROOT / "tagbert/pretrain.py"), "--config",
-                           str(ROOT / "configs/tiny.yaml"), "--no-progress", "--resume",
-                           "--set", f"data.out_dir={run}", "--set", "train.max_steps=40"],
+    proc = subprocess.run(pretrain_cmd(run, "--resume", "--set", "train.max_steps=40"),
                           capture_output=True, text=True, timeout=900)
     assert proc.returncode == 0, proc.stderr[-3000:]
     rows = [json.loads(line) for line in (run / "train_log.jsonl").read_text().splitlines()]
@@ -103,8 +114,6 @@ def test_unknown_config_key_is_an_error(tmp_path):
 def test_two_cpu_processes_train_and_save(tiny_run, tmp_path):
     """torchrun with two gloo processes (what `accelerate launch --multi_gpu` starts on a machine
     without GPUs): both ranks must build the same model and rank 0 writes it."""
-    import shutil
-
     run = tmp_path / "run2"
     run.mkdir()
     for part in ("tokenizer", "pairs"):
@@ -119,3 +128,146 @@ def test_two_cpu_processes_train_and_save(tiny_run, tmp_path):
     assert results["processes"] == 2 and results["global_steps"] == 4
     assert (run / "model" / "model.safetensors").is_file()
     assert proc.stdout.strip().splitlines()[-1] == str(run / "model")
+
+
+# -- faults: a run killed with SIGKILL resumes and ends where an uninterrupted run ends ----------------
+def _rows(log: Path) -> list[dict]:
+    return [json.loads(line) for line in log.read_text().splitlines() if line.strip()]
+
+
+def _weights(path: Path) -> dict:
+    from safetensors.torch import load_file
+
+    return load_file(str(path))
+
+
+def _torch_state(path: Path):
+    import torch
+
+    return torch.load(path, map_location="cpu", weights_only=True)
+
+
+def _assert_same_optimizer(a: dict, b: dict) -> None:
+    import torch
+
+    assert a["param_groups"] == b["param_groups"]  # lr, betas, weight decay, param ids
+    assert a["state"].keys() == b["state"].keys() and a["state"]
+    for k in a["state"]:
+        for name, ta in a["state"][k].items():
+            tb = b["state"][k][name]
+            assert torch.allclose(ta, tb, rtol=0, atol=1e-7), (k, name)
+
+
+def _kill_after_checkpoint(cmd: list[str], ckpt: Path, timeout: float = 600) -> subprocess.Popen:
+    from tagbert.training import checkpoint_complete
+
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    deadline = time.time() + timeout
+    while not checkpoint_complete(ckpt):
+        if proc.poll() is not None:
+            pytest.fail(f"the run ended (rc {proc.returncode}) before {ckpt.name}: {proc.stderr.read()[-2000:]}")
+        if time.time() > deadline:
+            proc.kill()
+            pytest.fail(f"no {ckpt.name} after {timeout} s")
+        time.sleep(0.01)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait(timeout=60)
+    proc.stderr.close()
+    return proc
+
+
+def test_sigkill_after_a_checkpoint_then_resume_matches_the_uninterrupted_run(tiny_run, tmp_path):
+    from tagbert.training import find_checkpoints
+
+    ref = tiny_run[0].parent / "reference"
+    run = tmp_path / "killed"
+    run.mkdir()
+    for part in ("tokenizer", "pairs"):
+        shutil.copytree(tiny_run[0] / part, run / part)
+    cmd = pretrain_cmd(run)
+    proc = _kill_after_checkpoint(cmd, run / "checkpoints" / "checkpoint-10")
+    assert proc.returncode == -signal.SIGKILL  # killed mid-run, not finished
+    assert not (run / "model").exists()
+    ckpt, _ = find_checkpoints(run / "checkpoints")
+    step = int(ckpt.name.split("-")[1])
+    assert step < 30
+
+    # determinism: the first steps of a second process are identical to the reference run's
+    assert all(_weights(ckpt / "model.safetensors")[k].equal(v)
+               for k, v in _weights(ref / "checkpoints" / ckpt.name / "model.safetensors").items())
+    _assert_same_optimizer(_torch_state(ckpt / "optimizer.pt"),
+                           _torch_state(ref / "checkpoints" / ckpt.name / "optimizer.pt"))
+    ref_rows = [r for r in _rows(ref / "train_log.jsonl") if "loss" in r]
+    assert [r for r in _rows(run / "train_log.jsonl") if "loss" in r] == [r for r in ref_rows if r["step"] <= step]
+
+    # what a kill can leave behind: log rows from after the checkpoint (one cut off mid-line),
+    # and a newer checkpoint folder cut off while it was being saved
+    with (run / "train_log.jsonl").open("a") as f:
+        f.write(json.dumps({"step": step + 5, "loss": 99.0}) + "\n" + '{"step": ')
+    cut = run / "checkpoints" / f"checkpoint-{step + 10}"
+    shutil.copytree(ckpt, cut)
+    (cut / "optimizer.pt").unlink()
+    state = (cut / "trainer_state.json").read_text()
+    (cut / "trainer_state.json").write_text(state[: len(state) // 2])
+
+    proc = subprocess.run(cmd + ["--resume"], capture_output=True, text=True, timeout=900)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert f"resuming from {ckpt} at step {step}" in proc.stderr
+    assert f"removing {cut.name}: incomplete" in proc.stderr
+
+    # global step, scheduler and optimizer state, data order and weights all as if never killed
+    final = run / "checkpoints" / "checkpoint-30"
+    assert json.loads((final / "trainer_state.json").read_text())["global_step"] == 30
+    sched, ref_sched = _torch_state(final / "scheduler.pt"), _torch_state(ref / "checkpoints/checkpoint-30/scheduler.pt")
+    assert sched["last_epoch"] == ref_sched["last_epoch"] == 30 and sched["_last_lr"] == ref_sched["_last_lr"]
+    _assert_same_optimizer(_torch_state(final / "optimizer.pt"), _torch_state(ref / "checkpoints/checkpoint-30/optimizer.pt"))
+    rows = [r for r in _rows(run / "train_log.jsonl") if "loss" in r]
+    assert [r["step"] for r in rows] == [r["step"] for r in ref_rows]  # no duplicates, nothing lost
+    # every step's loss after the resume equals the reference's: the same batches in the same order
+    for r, q in zip(rows, ref_rows):
+        assert r["loss"] == pytest.approx(q["loss"], rel=1e-6, abs=1e-7), r["step"]
+        assert r["learning_rate"] == pytest.approx(q["learning_rate"], rel=1e-9)
+    got, want = _weights(run / "model" / "model.safetensors"), _weights(ref / "model.safetensors")
+    assert got.keys() == want.keys()
+    assert max((got[k] - want[k]).abs().max().item() for k in want) <= 1e-6
+
+
+def _fake_checkpoint(folder: Path, step: int, *, drop: str | None = None, cut_state: bool = False) -> Path:
+    p = folder / f"checkpoint-{step}"
+    p.mkdir(parents=True)
+    for name in ("model.safetensors", "optimizer.pt", "scheduler.pt", "rng_state.pth"):
+        (p / name).write_bytes(b"x")
+    state = json.dumps({"global_step": step})
+    (p / "trainer_state.json").write_text(state[:-3] if cut_state else state)
+    if drop:
+        (p / drop).unlink()
+    return p
+
+
+def test_find_checkpoints_skips_incomplete_ones(tmp_path):
+    from tagbert.training import find_checkpoints
+
+    root = tmp_path / "checkpoints"
+    assert find_checkpoints(root) == (None, [])
+    good = _fake_checkpoint(root, 20)
+    _fake_checkpoint(root, 10)
+    cut = _fake_checkpoint(root, 30, cut_state=True)
+    no_rng = _fake_checkpoint(root, 40, drop="rng_state.pth")
+    no_opt = _fake_checkpoint(root, 50, drop="optimizer.pt")
+    (root / "checkpoint-60.tmp").mkdir()  # not a checkpoint name
+    renamed = _fake_checkpoint(tmp_path / "other", 70)
+    shutil.move(renamed, root / "checkpoint-80")  # trainer state says 70: not this folder's step
+    assert find_checkpoints(root) == (good, [root / "checkpoint-80", no_opt, no_rng, cut])
+
+
+def test_resume_without_a_complete_checkpoint_is_a_one_line_error(tiny_run, tmp_path):
+    run = tmp_path / "fresh"
+    run.mkdir()
+    for part in ("tokenizer", "pairs"):
+        shutil.copytree(tiny_run[0] / part, run / part)
+    _fake_checkpoint(run / "checkpoints", 10, cut_state=True)
+    proc = subprocess.run(pretrain_cmd(run, "--resume"), capture_output=True, text=True, timeout=300)
+    assert proc.returncode != 0
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and "no complete checkpoint" in lines[0] and "checkpoint-10" in lines[0], proc.stderr
+    assert "Traceback" not in proc.stderr
