@@ -50,7 +50,7 @@ def prepare(cfg: RunConfig, *, progress: bool = True) -> PrepareSummary:
     paths["root"].mkdir(parents=True, exist_ok=True)
     save_config(cfg, paths["root"] / "prepare_config.yaml")
     ex = extract(cfg.data.inputs, paths["tagsets"], progress=progress)
-    tok = train_tokenizer(paths["tagsets"], paths["tokenizer"], cfg.tokenizer)
+    tok = train_tokenizer(paths["tagsets"], paths["tokenizer"], cfg.tokenizer, progress=progress)
     pairs = build_pairs(paths["tagsets"], paths["pairs"], cfg.pairs, KeyMatcher.from_config(cfg.relevance),
                         progress=progress)
     return PrepareSummary(paths["root"], ex, tok, pairs)

@@ -18,12 +18,25 @@ Design choices (each serves "small meaningful edits move the embedding, names do
 * Digits: runs of digits stay together (``maxspeed=50`` gives ``50``, ``Q12345`` gives ``q``
   ``12`` ``##34`` ``##5``). Frequent numbers (lane counts, speeds, levels) become single tokens;
   long IDs and phone numbers fall into a few ``##`` pieces instead of one token per digit.
+* Training: our own WordPiece trainer (:func:`train_wordpiece`), not the ``tokenizers`` library's.
+  It follows the library's WordPiece (BPE-style) trainer: count the words, start from the
+  characters, repeatedly merge the most frequent adjacent pair. The library breaks ties between
+  equal-count pairs partly in the order of a hash map seeded at random per process, so at 8,000
+  tokens two runs on the bundled data differed in 40 to 50 tokens. Here ties go to the pair of
+  older tokens in a fixed numbering (see :func:`train_wordpiece`), so the same tagsets and config
+  give a byte-identical tokenizer folder in any process; the held-out [UNK] rate and tokens per
+  tagset equal the library's (0.018 %, 37.4 at 8,000 tokens on the bundled data). The vocabulary
+  is loaded into ``tokenizers.models.WordPiece``, whose greedy longest-match tokenisation is
+  deterministic. Training takes about a second on the bundled data (pure Python, incremental).
 """
 from __future__ import annotations
 
 import hashlib
+import heapq
 import json
 import random
+from collections import Counter
+from collections.abc import Iterable, Mapping
 from pathlib import Path
 
 from .config import TokenizerConfig
@@ -35,6 +48,7 @@ from .tags import serialize
 # a run of digits; any other single character (';', ':', '+', '/', ...). Whitespace separates.
 PRE_TOKEN_PATTERN = r"(?:^|(?<=;))[^=;]+=|[\p{L}\p{M}]+|\p{N}+|[^\s\p{L}\p{M}\p{N}]"
 SPECIAL_TOKENS = ["[PAD]", "[UNK]", "[CLS]", "[SEP]", "[MASK]"]
+CONTINUING_PREFIX = "##"
 
 
 def _heldout(text: str, fraction: float, seed: int) -> bool:
@@ -66,8 +80,11 @@ def unique_tagsets(tagsets_path: str | Path) -> list:
 def train_tokenizer(tagsets_path: str | Path, out_dir: str | Path, cfg: TokenizerConfig | None = None,
                     *, progress: bool = False) -> dict:
     """Train on the unique tagsets (minus a held-out share), save an AutoTokenizer-loadable
-    folder, and return a report with the held-out [UNK] rate and mean tokens per tagset."""
-    from tokenizers import processors, trainers
+    folder, and return a report with the held-out [UNK] rate and mean tokens per tagset.
+
+    Deterministic: the same tagsets and config give a byte-identical folder in any process
+    (see :func:`train_wordpiece` for the tie-break)."""
+    from tokenizers import models, processors
     from transformers import PreTrainedTokenizerFast
 
     cfg = cfg or TokenizerConfig()
@@ -88,11 +105,11 @@ def train_tokenizer(tagsets_path: str | Path, out_dir: str | Path, cfg: Tokenize
     heldout = [text for _, text in heldout]
 
     tok = build_tokenizer_model()
-    trainer = trainers.WordPieceTrainer(
-        vocab_size=cfg.vocab_size, min_frequency=cfg.min_frequency, special_tokens=SPECIAL_TOKENS,
-        continuing_subword_prefix="##", show_progress=progress,
-    )
-    _train_deterministically(tok, trainer, train_text)
+    vocab = train_wordpiece(word_counts(tok, train_text), vocab_size=cfg.vocab_size,
+                            min_frequency=cfg.min_frequency, special_tokens=SPECIAL_TOKENS,
+                            progress=progress)
+    tok.model = models.WordPiece({t: i for i, t in enumerate(vocab)}, unk_token="[UNK]",
+                                 continuing_subword_prefix=CONTINUING_PREFIX, max_input_chars_per_word=100)
     cls_id, sep_id = tok.token_to_id("[CLS]"), tok.token_to_id("[SEP]")
     tok.post_processor = processors.TemplateProcessing(
         single="[CLS] $A [SEP]", pair="[CLS] $A [SEP] $B:1 [SEP]:1",
@@ -112,33 +129,146 @@ def train_tokenizer(tagsets_path: str | Path, out_dir: str | Path, cfg: Tokenize
     return report
 
 
-def _train_deterministically(tok, trainer, texts: list[str]) -> None:
-    """Train, then renumber the vocabulary: special tokens first, the rest sorted by string.
+def word_counts(tok, texts: Iterable[str]) -> Counter:
+    """How often each pre-tokenised word occurs in ``texts``, through ``tok``'s own normaliser
+    and pre-tokeniser (what the ``tokenizers`` trainers count)."""
+    counts: Counter = Counter()
+    normalize, pre_tokenize = tok.normalizer.normalize_str, tok.pre_tokenizer.pre_tokenize_str
+    for text in texts:
+        counts.update(piece for piece, _ in pre_tokenize(normalize(text)))
+    return counts
 
-    The WordPiece trainer breaks frequency ties in hash-map order. Training single-threaded and
-    renumbering (WordPiece matches by string, so ids carry no meaning) makes small vocabularies
-    reproducible: at 2,000 tokens on the bundled data two runs give a byte-identical
-    tokenizer.json. It does not fix everything: at 8,000 tokens the last merges are ties among
-    pairs seen two or three times, and about 50 of the 8,000 tokens (0.6 %) differ between runs,
-    because the library seeds its hash maps at random. Making that deterministic needs a trainer
-    with an explicit tie-break (an open item)."""
-    import os
 
-    from tokenizers import models
+def train_wordpiece(counts: Mapping[str, int], vocab_size: int, *, min_frequency: int = 0,
+                    special_tokens: Iterable[str] = (), prefix: str = CONTINUING_PREFIX,
+                    progress: bool = False) -> list[str]:
+    """A WordPiece vocabulary (tokens in id order) learnt by BPE-style merges, deterministically.
 
-    before = os.environ.get("TOKENIZERS_PARALLELISM")
-    os.environ["TOKENIZERS_PARALLELISM"] = "false"
-    try:
-        tok.train_from_iterator(texts, trainer=trainer, length=len(texts))
-    finally:
-        if before is None:
-            os.environ.pop("TOKENIZERS_PARALLELISM", None)
-        else:
-            os.environ["TOKENIZERS_PARALLELISM"] = before
-    vocab = tok.get_vocab()
-    ordered = SPECIAL_TOKENS + sorted(t for t in vocab if t not in SPECIAL_TOKENS)
-    tok.model = models.WordPiece({t: i for i, t in enumerate(ordered)}, unk_token="[UNK]",
-                                 continuing_subword_prefix="##", max_input_chars_per_word=100)
+    The semantics of the ``tokenizers`` library's ``WordPieceTrainer`` (no alphabet limit, no
+    maximum token length), except for ties:
+
+    * Each word (key of ``counts``, weighted by its count) starts as its first character followed
+      by its other characters with ``prefix``: ``lanes=`` is ``l ##a ##n ##e ##s ##=``; a word
+      of one character has no pairs and is never merged.
+    * The initial vocabulary is ``special_tokens``, then every character seen anywhere in its bare
+      form (so a character seen only inside words still has a word-initial token), then the
+      ``prefix`` form of every character seen after the first position; each group sorted by
+      code point. This alphabet is kept whole even when it alone exceeds ``vocab_size``
+      (dropping characters would only create [UNK]s), so the result can be larger than
+      ``vocab_size``.
+    * Then, while the vocabulary is smaller than ``vocab_size``: take the adjacent pair with the
+      highest count (the summed counts of the words it occurs in, once per occurrence); stop if
+      that count is below ``min_frequency``; merge it in every word, left to right without
+      overlap (``(##a, ##a)`` makes ``a ##a ##a ##a`` into ``a ##aa ##a``). The merged token of
+      ``(a, ##b)`` is ``ab`` and of ``(##a, ##b)`` is ``##ab``; it is appended to the
+      vocabulary unless already there (in the word ``##b``, ``(#, ###)`` spells ``##`` and then
+      ``(##, ##b)`` spells ``##b``, the continued ``b``), so the loop can merge without growing.
+    * Tie-break: among pairs with the highest count, the one with the smaller ``(left id,
+      right id)`` is merged first; ids number the tokens in the order they entered the
+      vocabulary, i.e. their position in the returned list (special tokens, bare characters by
+      code point, ``##`` characters by code point, then merged tokens in merge order). With the
+      alphabet ``a b ##a ##b``: ``(a, ##b)`` before ``(b, ##a)`` before ``(##a, ##b)``, and a
+      pair of older tokens before a pair involving a newer merge. This is the library's own
+      rule on its ids, except that the library numbers the ``##`` characters in the order of a
+      hash map seeded at random per process, which is what made its ties (and 40 to 50 of 8,000
+      tokens on the bundled data) differ between runs. A plain string order on ``(left,
+      right)`` is just as deterministic but, ``#`` sorting before letters, prefers continuation
+      pairs and grows frequent words from the right (``##menity=`` instead of ``amen``); on the
+      bundled data at 8,000 tokens it gave 37.54 tokens per held-out tagset against 37.36 for
+      this order (the library's figure).
+
+    Cost: pair counts are kept up to date incrementally. An index from each pair to the words that
+    contain it limits a merge to those words, and a max-heap of (count, pair) entries with lazy
+    invalidation finds the best pair: an entry whose count is out of date is re-pushed with the
+    current count when it reaches the top (counts of existing pairs only fall), and a pair whose
+    count grows (a new pair, or one next to a token spelt again) gets a new entry. The work per
+    merge is proportional to the words that contain the pair, not to the corpus."""
+    vocab: list[str] = []
+    token_id: dict[str, int] = {}
+
+    def add(token: str) -> int:
+        if token not in token_id:
+            token_id[token] = len(vocab)
+            vocab.append(token)
+        return token_id[token]
+
+    for t in special_tokens:
+        add(t)
+    items = sorted((w, c) for w, c in counts.items() if w and c > 0)  # fixed word order
+    freqs = [c for _, c in items]
+    firsts = sorted({ch for w, _ in items for ch in w})
+    conts = sorted({ch for w, _ in items for ch in w[1:]})
+    for ch in firsts:
+        add(ch)
+    for ch in conts:
+        add(prefix + ch)
+    words = [[token_id[w[0]]] + [token_id[prefix + ch] for ch in w[1:]] for w, _ in items]
+
+    pair_count: dict[tuple[int, int], int] = {}
+    where: dict[tuple[int, int], set[int]] = {}
+    for i, (word, n) in enumerate(zip(words, freqs)):
+        for pair in zip(word, word[1:]):
+            pair_count[pair] = pair_count.get(pair, 0) + n
+            where.setdefault(pair, set()).add(i)
+    # min-heap of (-count, left id, right id): highest count first, then the smaller ids
+    heap = [(-c, a, b) for (a, b), c in pair_count.items()]
+    heapq.heapify(heap)
+
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=max(vocab_size - len(vocab), 0), desc="WordPiece merges", unit="token")
+    cut = len(prefix)
+    while len(vocab) < vocab_size and heap:
+        neg, a, b = heapq.heappop(heap)
+        count = pair_count.get((a, b), 0)
+        if count != -neg:  # out of date: its count changed since this entry was pushed
+            if count > 0:
+                heapq.heappush(heap, (-count, a, b))
+            continue
+        if count < min_frequency:
+            break
+        before = len(vocab)
+        new = add(vocab[a] + vocab[b][cut:])
+        if bar is not None and len(vocab) > before:
+            bar.update(1)
+        changed: dict[tuple[int, int], int] = {}
+        for i in where.pop((a, b)):
+            old, n = words[i], freqs[i]
+            merged, j, last = [], 0, len(old) - 1
+            while j <= last:
+                if j < last and old[j] == a and old[j + 1] == b:
+                    merged.append(new)
+                    j += 2
+                else:
+                    merged.append(old[j])
+                    j += 1
+            words[i] = merged
+            old_pairs, new_pairs = list(zip(old, old[1:])), list(zip(merged, merged[1:]))
+            for pair in old_pairs:
+                changed[pair] = changed.get(pair, 0) - n
+            for pair in new_pairs:
+                changed[pair] = changed.get(pair, 0) + n
+            for pair in set(old_pairs).difference(new_pairs):
+                if pair != (a, b):
+                    where[pair].discard(i)
+            for pair in new_pairs:
+                where.setdefault(pair, set()).add(i)
+        for pair, delta in changed.items():
+            if not delta:
+                continue
+            c = pair_count.get(pair, 0) + delta
+            if c > 0:
+                pair_count[pair] = c
+            else:
+                pair_count.pop(pair, None)
+                where.pop(pair, None)
+            if delta > 0:  # a new (or grown) pair needs an entry with its current count
+                heapq.heappush(heap, (-c, *pair))
+    if bar is not None:
+        bar.close()
+    return vocab
 
 
 def measure(tokenizer, texts: list[str]) -> dict:

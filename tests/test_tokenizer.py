@@ -1,10 +1,12 @@
 import json
+import random
 
 import pytest
 
 from tagbert.config import TokenizerConfig
 from tagbert.errors import InputError
-from tagbert.tokenizer import build_tokenizer_model, load_tokenizer, train_tokenizer
+from tagbert.tokenizer import (SPECIAL_TOKENS, build_tokenizer_model, load_tokenizer, train_tokenizer,
+                               train_wordpiece, word_counts)
 
 from ._data import bundled_tagsets
 
@@ -64,8 +66,7 @@ def test_sentence_transformers_transformer_module_loads_tokenizer(trained):
 
 
 def test_same_seed_same_tokenizer_bytes(trained, tmp_path):
-    """Holds at this vocabulary size (2,000); at 8,000 the tokenizers library's hash-map tie-breaks
-    change ~0.6 % of the tokens between runs (see _train_deterministically)."""
+    """In one process; tests/test_determinism.py checks two processes at the default 8,000."""
     tagsets, out, _ = trained
     again = tmp_path / "again"
     train_tokenizer(tagsets, again, TokenizerConfig(vocab_size=2000))
@@ -81,3 +82,127 @@ def test_bad_inputs(tmp_path, trained):
     with pytest.raises(InputError):
         load_tokenizer(tmp_path)
     assert not (tmp_path / "t").exists()
+
+
+# -- the trainer on corpora small enough to follow by hand ------------------------------------------
+def _train(counts, vocab_size=100, min_frequency=0):
+    vocab = train_wordpiece(counts, vocab_size, min_frequency=min_frequency, special_tokens=["[UNK]"])
+    assert len(vocab) == len(set(vocab))
+    return vocab
+
+
+def test_trainer_alphabet_then_most_frequent_merges():
+    # alphabet: every character bare (sorted), then the ## form of each character seen after the
+    # first position (sorted). Pairs: (a, ##b) 5+2, (##b, ##c) 2, (c, ##b) 1
+    vocab = _train({"ab": 5, "abc": 2, "cb": 1}, min_frequency=2)
+    assert vocab[:7] == ["[UNK]", "a", "b", "c", "##b", "##c", "ab"]
+    # then (ab, ##c) 2 -> "abc"; (c, ##b) 1 is below min_frequency
+    assert vocab[7:] == ["abc"]
+    assert _train({"ab": 5, "abc": 2, "cb": 1}, min_frequency=1)[6:] == ["ab", "abc", "cb"]
+
+
+def test_trainer_breaks_ties_by_token_ids():
+    # ids: [UNK] 0, a 1, b 2, z 3, ##a 4, ##b 5. All three pairs occur twice:
+    # (b, ##a) = (2, 4) < (z, ##a) = (3, 4) < (##a, ##b) = (4, 5)
+    vocab = _train({"ba": 2, "zab": 2})
+    assert vocab[:6] == ["[UNK]", "a", "b", "z", "##a", "##b"]
+    # "ba"; then "za", after which zab is (za, ##b) and (##a, ##b) is gone; then "zab".
+    # (A string order would merge (##a, ##b) first, as "#" sorts before letters.)
+    assert vocab[6:] == ["ba", "za", "zab"]
+    # ids number tokens in the order they entered the vocabulary, merges after the alphabet
+    vocab = _train({"abx": 1, "ab": 2, "cd": 1, "xcd": 1})
+    assert vocab[:10] == ["[UNK]", "a", "b", "c", "d", "x", "##b", "##c", "##d", "##x"]
+    # (a, ##b) occurs 3 times: "ab" (id 10). Then all pairs occur once:
+    # (c, ##d) = (3, 8) < (x, ##c) = (5, 7) < (##c, ##d) = (7, 8) < (ab, ##x) = (10, 9):
+    # "cd", then "xc" (xcd becomes xc ##d, so (##c, ##d) is gone and (xc, ##d) = (12, 8) appears),
+    # then "abx" before "xcd": the older left token wins although ##d is older than ##x
+    assert vocab[10:] == ["ab", "cd", "xc", "abx", "xcd"]
+
+
+def test_trainer_stops_at_min_frequency():
+    assert _train({"ab": 3, "cd": 1}, min_frequency=2)[7:] == ["ab"]
+    assert _train({"ab": 3, "cd": 1}, min_frequency=4)[7:] == []
+    assert _train({"ab": 3, "cd": 1}, min_frequency=1)[7:] == ["ab", "cd"]
+
+
+def test_trainer_stops_at_vocab_size_but_keeps_the_whole_alphabet():
+    # [UNK] a b c ##b ##c: 6 tokens; (a, ##b) and (##b, ##c) tie at 3, ids (1, 4) < (4, 5)
+    assert _train({"abc": 3}, vocab_size=7) == ["[UNK]", "a", "b", "c", "##b", "##c", "ab"]
+    assert _train({"abc": 3}, vocab_size=8)[6:] == ["ab", "abc"]
+    assert _train({"abc": 3}, vocab_size=100)[6:] == ["ab", "abc"]  # no pairs left
+    # a vocabulary smaller than the alphabet: no merges, but no character dropped either
+    assert _train({"abc": 3}, vocab_size=3) == ["[UNK]", "a", "b", "c", "##b", "##c"]
+
+
+def test_trainer_word_of_one_character():
+    # "a" alone contributes no pair: (a, ##b) occurs once, below min_frequency 2.
+    # b is in the alphabet bare although only seen after the first position
+    assert _train({"a": 5, "ab": 1}, min_frequency=2) == ["[UNK]", "a", "b", "##b"]
+    assert _train({"a": 5}) == ["[UNK]", "a"]
+
+
+def test_trainer_merges_left_to_right_without_overlap():
+    # a ##a ##a ##a: (##a, ##a) occurs twice, (a, ##a) once. Merging gives a ##aa ##a (not a ##a
+    # ##aa, and not three ##aa): then (a, ##aa) = (1, 3) and (##aa, ##a) = (3, 2) tie at 1
+    assert _train({"aaaa": 1}) == ["[UNK]", "a", "##a", "##aa", "aaa", "aaaa"]
+
+
+def test_trainer_pairs_spelling_an_existing_token_add_nothing():
+    # word "##b": '#' bare, then '#' and 'b' continued: # ### ##b. Merging (#, ###) spells "##",
+    # and then (##, ##b) spells "##b", already the continued b: the vocabulary does not grow
+    vocab = _train({"##b": 1, "ab": 1})
+    assert vocab == ["[UNK]", "#", "a", "b", "###", "##b", "##", "ab"]
+
+
+def _naive_wordpiece(counts, vocab_size, min_frequency):
+    """The same rules with a full recount per merge: the reference for the incremental trainer."""
+    vocab = ["[UNK]"] + sorted({c for w in counts for c in w}) + sorted({"##" + c for w in counts for c in w[1:]})
+    ids = {t: i for i, t in enumerate(vocab)}
+    words = {w: [ids[w[0]]] + [ids["##" + c] for c in w[1:]] for w in counts}
+    while len(vocab) < vocab_size:
+        pairs = {}
+        for w, symbols in words.items():
+            for pair in zip(symbols, symbols[1:]):
+                pairs[pair] = pairs.get(pair, 0) + counts[w]
+        if not pairs:
+            break
+        (a, b), n = min(pairs.items(), key=lambda kv: (-kv[1], kv[0]))
+        if n < min_frequency:
+            break
+        token = vocab[a] + vocab[b][2:]
+        if token not in ids:
+            ids[token] = len(vocab)
+            vocab.append(token)
+        for w, symbols in words.items():
+            out, i = [], 0
+            while i < len(symbols):
+                if i + 1 < len(symbols) and symbols[i] == a and symbols[i + 1] == b:
+                    out.append(ids[token])
+                    i += 2
+                else:
+                    out.append(symbols[i])
+                    i += 1
+            words[w] = out
+    return vocab
+
+
+@pytest.mark.parametrize("seed", range(20))
+def test_trainer_matches_a_full_recount_on_random_corpora(seed):
+    rng = random.Random(seed)
+    counts = {}
+    for _ in range(rng.randint(1, 40)):
+        word = "".join(rng.choice("aab#c") for _ in range(rng.randint(1, 9)))
+        counts[word] = counts.get(word, 0) + rng.randint(1, 5)
+    vocab_size, min_frequency = rng.randint(5, 80), rng.randint(0, 3)
+    assert _train(counts, vocab_size, min_frequency) == _naive_wordpiece(counts, vocab_size, min_frequency)
+
+
+def test_word_counts_use_the_tokenizers_normaliser_and_pre_tokeniser():
+    counts = word_counts(build_tokenizer_model(), ["Highway=Primary;lanes=2", "highway=primary"])
+    assert counts == {"highway=": 2, "primary": 2, ";": 1, "lanes=": 1, "2": 1}
+
+
+def test_trainer_progress_bar(capsys):
+    vocab = train_wordpiece({"abc": 3}, 100, special_tokens=SPECIAL_TOKENS, progress=True)
+    assert vocab[:5] == SPECIAL_TOKENS and vocab[-1] == "abc"
+    assert "WordPiece merges" in capsys.readouterr().err
