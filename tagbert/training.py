@@ -40,9 +40,21 @@ def _checkpoint_step(p: Path) -> int | None:
     return int(step) if p.name.startswith("checkpoint-") and step.isdigit() else None
 
 
-def checkpoint_complete(p: Path) -> bool:
-    """True when every file of the checkpoint is there and its trainer state names its own step."""
-    if not all((p / name).is_file() for name in CHECKPOINT_FILES) or not list(p.glob("rng_state*.pth")):
+def checkpoint_complete(p: Path, world: int = 1) -> bool:
+    """True when every file of the checkpoint is there and its trainer state names its own step.
+
+    Each process writes its own RNG state (``rng_state.pth`` alone, ``rng_state_<rank>.pth`` with
+    several) and rank 0 may write trainer_state.json before the other ranks are done, so with
+    ``world`` processes every rank's file must be there too."""
+    if not all((p / name).is_file() for name in CHECKPOINT_FILES):
+        return False
+    if world > 1:
+        rng = [f"rng_state_{rank}.pth" for rank in range(world)]
+    elif (p / "rng_state_0.pth").is_file():  # written by several processes, resumed by one
+        rng = ["rng_state_0.pth"]
+    else:
+        rng = ["rng_state.pth"]
+    if not all((p / name).is_file() for name in rng):
         return False
     try:
         state = json.loads((p / "trainer_state.json").read_text(encoding="utf-8"))
@@ -51,7 +63,7 @@ def checkpoint_complete(p: Path) -> bool:
     return isinstance(state, dict) and state.get("global_step") == _checkpoint_step(p)
 
 
-def find_checkpoints(checkpoints: Path) -> tuple[Path | None, list[Path]]:
+def find_checkpoints(checkpoints: Path, world: int = 1) -> tuple[Path | None, list[Path]]:
     """The newest complete checkpoint, and the incomplete ones newer than it (a run killed while
     saving leaves one)."""
     if not checkpoints.is_dir():
@@ -60,7 +72,7 @@ def find_checkpoints(checkpoints: Path) -> tuple[Path | None, list[Path]]:
                    key=_checkpoint_step, reverse=True)
     incomplete = []
     for p in found:
-        if checkpoint_complete(p):
+        if checkpoint_complete(p, world):
             return p, incomplete
         incomplete.append(p)
     return None, incomplete
@@ -90,10 +102,12 @@ def _truncate_log(log: Path, step: int) -> None:
 
 
 def _require_inputs(paths: dict[str, Path]) -> None:
-    for what in ("tokenizer", "pairs"):
+    for what, need in (("tokenizer", "tokenizer.json"), ("pairs", "train.parquet")):
         if not paths[what].exists():
             raise InputError(f"{paths[what]} not found: run 'tagbert prepare --config CONFIG' first "
                              f"(or ./scripts/quickstart.sh)")
+        if not (paths[what] / need).is_file():
+            raise InputError(f"{paths[what]}: no {need} in it; run 'tagbert prepare --config CONFIG' first")
 
 
 def plot_losses(log_rows: list[dict], out: Path, ln_batch: float | None = None) -> Path | None:
@@ -180,20 +194,21 @@ def pretrain(cfg: RunConfig, *, resume: bool = False, progress: bool = True) -> 
 
     state = PartialState(cpu=not torch.cuda.is_available())  # else torchrun on CPUs looks single-process
     world, is_main = state.num_processes, state.is_main_process
-    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
-    if is_main and not torch.cuda.is_available() and torch.get_num_threads() * world < cores:
-        print(f"[tagbert] note: {world} process(es) x {torch.get_num_threads()} CPU thread(s) on {cores} cores; "
-              f"'accelerate launch' sets OMP_NUM_THREADS=1 unless given --num_cpu_threads_per_process",
-              file=sys.stderr)
     t = cfg.train
     if t.batch_size % world:
         raise InputError(f"train.batch_size={t.batch_size} must divide evenly over {world} processes")
     paths = run_files(cfg)
     _require_inputs(paths)
-    ckpt, incomplete = find_checkpoints(paths["checkpoints"]) if resume else (None, [])
+    ckpt, incomplete = find_checkpoints(paths["checkpoints"], world) if resume else (None, [])
     if resume and ckpt is None:
         what = f" (only incomplete ones: {', '.join(p.name for p in incomplete)})" if incomplete else ""
         raise InputError(f"--resume: no complete checkpoint under {paths['checkpoints']}{what}")
+    # after the checks above: a run that fails on its inputs prints only the error line
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    if is_main and not torch.cuda.is_available() and torch.get_num_threads() * world < cores:
+        print(f"[tagbert] note: {world} process(es) x {torch.get_num_threads()} CPU thread(s) on {cores} cores; "
+              f"'accelerate launch' sets OMP_NUM_THREADS=1 unless given --num_cpu_threads_per_process",
+              file=sys.stderr)
     state.wait_for_everyone()  # every rank has looked before rank 0 removes anything
     if is_main:
         paths["root"].mkdir(parents=True, exist_ok=True)

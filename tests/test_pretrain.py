@@ -258,6 +258,15 @@ def test_find_checkpoints_skips_incomplete_ones(tmp_path):
     renamed = _fake_checkpoint(tmp_path / "other", 70)
     shutil.move(renamed, root / "checkpoint-80")  # trainer state says 70: not this folder's step
     assert find_checkpoints(root) == (good, [root / "checkpoint-80", no_opt, no_rng, cut])
+    # with several processes every rank writes its own RNG state; rank 1's may still be missing
+    multi = tmp_path / "multi"
+    two = _fake_checkpoint(multi, 10)
+    (two / "rng_state.pth").rename(two / "rng_state_0.pth")
+    (two / "rng_state_1.pth").write_bytes(b"x")
+    one_rank = _fake_checkpoint(multi, 20)
+    (one_rank / "rng_state.pth").rename(one_rank / "rng_state_0.pth")
+    assert find_checkpoints(multi, world=2) == (two, [one_rank])
+    assert find_checkpoints(multi, world=1) == (one_rank, [])  # resumed by one process: rank 0's
 
 
 def test_resume_without_a_complete_checkpoint_is_a_one_line_error(tiny_run, tmp_path):
@@ -271,3 +280,62 @@ def test_resume_without_a_complete_checkpoint_is_a_one_line_error(tiny_run, tmp_
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and "no complete checkpoint" in lines[0] and "checkpoint-10" in lines[0], proc.stderr
     assert "Traceback" not in proc.stderr
+
+
+def _kill_processes_mentioning(text: str) -> int:
+    """SIGKILL every process whose command line contains ``text`` (torchrun's workers do not
+    share its process group); returns how many were killed."""
+    killed = 0
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit() or int(entry.name) == os.getpid():
+            continue
+        try:
+            cmdline = (entry / "cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")
+        except OSError:
+            continue
+        if text in cmdline:
+            try:
+                os.kill(int(entry.name), signal.SIGKILL)
+                killed += 1
+            except ProcessLookupError:
+                pass
+    return killed
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not Path("/proc").is_dir(), reason="finds torchrun's workers through /proc")
+def test_two_processes_killed_and_resumed_match_an_uninterrupted_two_process_run(tiny_run, tmp_path):
+    from tagbert.training import checkpoint_complete, find_checkpoints
+
+    def torchrun(run: Path, *extra: str) -> list[str]:
+        return [sys.executable, "-m", "torch.distributed.run", "--nproc_per_node", "2",
+                *pretrain_cmd(run, "--set", "train.max_steps=20", *extra)[1:]]
+
+    runs = {}
+    for name in ("uninterrupted", "killed"):
+        runs[name] = tmp_path / name
+        runs[name].mkdir()
+        for part in ("tokenizer", "pairs"):
+            shutil.copytree(tiny_run[0] / part, runs[name] / part)
+    proc = subprocess.run(torchrun(runs["uninterrupted"]), capture_output=True, text=True, timeout=900)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+
+    proc = subprocess.Popen(torchrun(runs["killed"]), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    ckpt = runs["killed"] / "checkpoints" / "checkpoint-10"
+    deadline = time.time() + 600
+    while not checkpoint_complete(ckpt, world=2):
+        assert proc.poll() is None and time.time() < deadline, "the run ended or stalled before checkpoint-10"
+        time.sleep(0.01)
+    assert _kill_processes_mentioning(str(runs["killed"])) >= 3  # torchrun and both workers
+    proc.wait(timeout=60)
+    assert not (runs["killed"] / "model").exists()
+    assert find_checkpoints(runs["killed"] / "checkpoints", world=2)[0] == ckpt
+
+    proc = subprocess.run(torchrun(runs["killed"], "--resume"), capture_output=True, text=True, timeout=900)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert f"resuming from {ckpt} at step 10" in proc.stderr
+    got = _weights(runs["killed"] / "model" / "model.safetensors")
+    want = _weights(runs["uninterrupted"] / "model" / "model.safetensors")
+    assert max((got[k] - want[k]).abs().max().item() for k in want) <= 1e-6
+    steps = [r["step"] for r in _rows(runs["killed"] / "train_log.jsonl") if "loss" in r]
+    assert steps == [r["step"] for r in _rows(runs["uninterrupted"] / "train_log.jsonl") if "loss" in r]
