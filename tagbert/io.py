@@ -2,9 +2,15 @@
 from __future__ import annotations
 
 import contextlib
+import ctypes
+import errno
 import os
+import re
 import shutil
+import sys
 import tempfile
+import threading
+import uuid
 from collections.abc import Iterator
 from importlib import resources
 from pathlib import Path
@@ -33,32 +39,152 @@ def expand_inputs(inputs: list[str | os.PathLike]) -> list[Path]:
 def atomic_path(dest: str | os.PathLike, *, is_dir: bool = False) -> Iterator[Path]:
     """Yield a temporary path next to ``dest``; on success it replaces ``dest`` in one rename.
 
-    On any exception the temporary file or folder is removed and ``dest`` is left as it was
-    (the old complete output, or nothing) — a later stage never reads a half-written file.
+    On any exception (KeyboardInterrupt included) the temporary file or folder is removed and
+    ``dest`` is left as it was (the old complete output, or nothing) — a later stage never reads
+    a half-written file. A folder replaces an old one in one atomic exchange where the OS has it
+    (Linux ``renameat2``); elsewhere the old folder is moved aside, the new one moved in, and the
+    old one moved back if that second rename fails. Temporary names are hidden siblings,
+    ``.NAME.PID.XXXXXXXX.tmp`` / ``.old``, that no reader opens; leftovers of a killed process are
+    removed by the next successful write of the same ``dest``. The result gets the usual
+    permissions (``0o666`` / ``0o777`` less the umask), not the private ones of a temporary file.
     """
     dest = Path(dest)
     dest.parent.mkdir(parents=True, exist_ok=True)
+    prefix = f"{_head(dest)}.{os.getpid()}."
     if is_dir:
-        tmp = Path(tempfile.mkdtemp(prefix=f".{dest.name}.", suffix=".tmp", dir=dest.parent))
+        tmp = Path(tempfile.mkdtemp(prefix=prefix, suffix=".tmp", dir=dest.parent))
     else:
-        fd, name = tempfile.mkstemp(prefix=f".{dest.name}.", suffix=".tmp", dir=dest.parent)
+        fd, name = tempfile.mkstemp(prefix=prefix, suffix=".tmp", dir=dest.parent)
         os.close(fd)
         tmp = Path(name)
+    with _LOCK:
+        _IN_PROGRESS.add(str(tmp))
     try:
-        yield tmp
-        if is_dir:
-            old = None
-            if dest.exists():
-                old = dest.with_name(f".{dest.name}.old-{os.getpid()}")
-                os.replace(dest, old)
-            os.replace(tmp, dest)
-            if old is not None:
-                shutil.rmtree(old, ignore_errors=True)
+        try:
+            yield tmp
+            _set_default_mode(tmp, is_dir)
+            if is_dir and (dest.exists() or dest.is_symlink()):
+                if _exchange(tmp, dest):  # tmp now holds the old folder
+                    _remove(tmp)
+                else:
+                    _replace_dir(tmp, dest)
+            else:
+                os.replace(tmp, dest)
+        except BaseException:
+            _remove(tmp)
+            raise
+    finally:
+        with _LOCK:
+            _IN_PROGRESS.discard(str(tmp))
+    _remove_stale_siblings(dest)
+
+
+_LOCK = threading.Lock()
+_IN_PROGRESS: set[str] = set()   # temporary paths this process is writing right now
+_STALE = re.compile(r"\.(\d+)\.[A-Za-z0-9_]+\.(?:tmp|old)|\.old-(\d+)")  # after ".NAME"
+
+
+def _head(dest: Path) -> str:
+    """The start of ``dest``'s temporary names: a dot and the name, cut to 120 bytes so that the
+    temporary name stays within the 255-byte limit when ``dest``'s own name nearly fills it."""
+    return "." + dest.name.encode("utf-8")[:120].decode("utf-8", "ignore")
+
+
+def _remove(path: Path) -> None:
+    """Remove a file, a link or a folder tree; never raise."""
+    try:
+        if path.is_symlink() or not path.is_dir():
+            path.unlink(missing_ok=True)
         else:
-            os.replace(tmp, dest)
+            shutil.rmtree(path, ignore_errors=True)
+    except OSError:
+        pass
+
+
+def _umask() -> int:
+    try:  # Linux: read it without changing it (os.umask is process-wide, so racy with threads)
+        with open("/proc/self/status", encoding="ascii") as f:
+            for line in f:
+                if line.startswith("Umask:"):
+                    return int(line.split()[1], 8)
+    except (OSError, ValueError, IndexError):
+        pass
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+def _set_default_mode(path: Path, is_dir: bool) -> None:
+    """mkstemp/mkdtemp create 0600/0700 entries; give the output the mode a plain open() would."""
+    try:
+        if not path.is_symlink():
+            os.chmod(path, (0o777 if is_dir else 0o666) & ~_umask())
+    except OSError:
+        pass
+
+
+def _exchange(a: Path, b: Path) -> bool:
+    """Swap two existing paths in one atomic step (Linux ``renameat2(RENAME_EXCHANGE)``).
+    False where the OS, the C library or the file system does not offer it (nothing changed)."""
+    if not sys.platform.startswith("linux"):
+        return False
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        renameat2 = libc.renameat2
+    except (OSError, AttributeError):
+        return False
+    renameat2.argtypes = [ctypes.c_int, ctypes.c_char_p, ctypes.c_int, ctypes.c_char_p, ctypes.c_uint]
+    renameat2.restype = ctypes.c_int
+    at_fdcwd, rename_exchange = -100, 2
+    if renameat2(at_fdcwd, os.fsencode(a), at_fdcwd, os.fsencode(b), rename_exchange) == 0:
+        return True
+    err = ctypes.get_errno()
+    if err in (errno.EINVAL, errno.ENOSYS, errno.EOPNOTSUPP, errno.EXDEV):
+        return False
+    raise OSError(err, os.strerror(err), str(b))
+
+
+def _replace_dir(tmp: Path, dest: Path) -> None:
+    """Without an atomic exchange: old folder aside, new one in; on failure the old one back."""
+    old = dest.with_name(f"{_head(dest)}.{os.getpid()}.{uuid.uuid4().hex[:12]}.old")
+    os.replace(dest, old)
+    try:
+        os.replace(tmp, dest)
     except BaseException:
-        if tmp.is_dir():
-            shutil.rmtree(tmp, ignore_errors=True)
-        else:
-            tmp.unlink(missing_ok=True)
+        if not (dest.exists() or dest.is_symlink()):
+            os.replace(old, dest)
         raise
+    _remove(old)
+
+
+def _pid_alive(pid: int) -> bool:
+    if pid <= 0:
+        return True  # not a real pid: leave it alone
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except (PermissionError, OSError):
+        return True
+    return True
+
+
+def _remove_stale_siblings(dest: Path) -> None:
+    """Remove the temporary entries of ``dest`` that a killed earlier write left behind (its
+    process is gone, or it had this process's pid but this process is not writing it)."""
+    head = _head(dest)
+    try:
+        entries = [p for p in dest.parent.iterdir() if p.name.startswith(head)]
+    except OSError:
+        return
+    me = os.getpid()
+    for p in entries:
+        m = _STALE.fullmatch(p.name[len(head):])
+        if m is None:
+            continue
+        pid = int(m.group(1) or m.group(2))
+        with _LOCK:
+            busy = str(p) in _IN_PROGRESS
+        if busy or (pid != me and _pid_alive(pid)):
+            continue
+        _remove(p)

@@ -82,6 +82,19 @@ def last_checkpoint(checkpoints: Path) -> Path | None:
     return find_checkpoints(checkpoints)[0]
 
 
+def _read_log(log: Path) -> list[dict]:
+    """The rows of train_log.jsonl; a line cut off by a kill is skipped."""
+    rows = []
+    for line in log.read_text(encoding="utf-8").splitlines() if log.is_file() else []:
+        try:
+            row = json.loads(line)
+        except ValueError:
+            continue
+        if isinstance(row, dict):
+            rows.append(row)
+    return rows
+
+
 def _truncate_log(log: Path, step: int) -> None:
     """Drop the log rows written after ``step`` (by a run that was killed later), so the resumed
     run's rows follow on without duplicates."""
@@ -134,7 +147,10 @@ def plot_losses(log_rows: list[dict], out: Path, ln_batch: float | None = None) 
     ax.grid(alpha=0.3)
     ax.legend()
     fig.tight_layout()
-    fig.savefig(out)
+    from .io import atomic_path
+
+    with atomic_path(out) as tmp:
+        fig.savefig(tmp, format="png")
     plt.close(fig)
     return out
 
@@ -234,7 +250,10 @@ def pretrain(cfg: RunConfig, *, resume: bool = False, progress: bool = True) -> 
         # to the run directory and every rank loads the same ones from there
         init_dir = paths["root"] / "init"
         if is_main:
-            save_initial_model(paths["tokenizer"], cfg.model, init_dir, seed=t.seed)
+            from .io import atomic_path
+
+            with atomic_path(init_dir, is_dir=True) as tmp:
+                save_initial_model(paths["tokenizer"], cfg.model, tmp, seed=t.seed)
         state.wait_for_everyone()
         model = model_from_folder(init_dir, cfg.model)
     else:
@@ -282,7 +301,7 @@ def _write_outputs(model, trainer, cfg: RunConfig, paths: dict[str, Path], secon
     from .io import atomic_path
 
     t = cfg.train
-    rows = [json.loads(line) for line in paths["log"].read_text().splitlines() if line.strip()]
+    rows = _read_log(paths["log"])
     # chance level: every candidate equally likely (a hard negative per row doubles the candidates)
     chance = math.log(t.batch_size * (2 if t.hard_negatives else 1))
     plot_losses(rows, paths["plot"], chance)
@@ -300,7 +319,8 @@ def _write_outputs(model, trainer, cfg: RunConfig, paths: dict[str, Path], secon
         "heldout_one_edit_triplets": heldout_triplets(embed, paths["pairs"], seed=t.seed),
         "probes": quick_probes(embed),
     }
-    paths["results"].write_text(json.dumps(results, indent=2))
+    with atomic_path(paths["results"]) as tmp:
+        tmp.write_text(json.dumps(results, indent=2), encoding="utf-8")
     with atomic_path(paths["model"], is_dir=True) as tmp:
         model.save(str(tmp), create_model_card=False)
         write_model_card(tmp, cfg, results, paths)
