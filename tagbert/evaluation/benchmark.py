@@ -50,8 +50,6 @@ class RunData:
 
 
 def load_run(run_dir: str | Path, matcher: KeyMatcher | None = None) -> RunData:
-    import pyarrow.parquet as pq
-
     from ..extract import iter_tagsets, read_tagsets
 
     run = Path(run_dir)
@@ -62,12 +60,31 @@ def load_run(run_dir: str | Path, matcher: KeyMatcher | None = None) -> RunData:
         if not (run / need).is_file():
             raise InputError(f"{run}: no {need}; run 'tagbert prepare' first")
     tagsets = [ts for ts, _ in iter_tagsets(read_tagsets(run / "tagsets.parquet")) if len(ts)]
-    groups = pq.read_table(run / "pairs" / "groups.parquet", columns=["relevant", "split"]).to_pylist()
+    groups = _read_pairs_table(run / "pairs" / "groups.parquet", ["relevant", "split"], only=True)
     val = {g["relevant"] for g in groups if g["split"] == "validation"}
     heldout = [ts for ts in tagsets if len(matcher.relevant_subset(ts))
                and serialize(matcher.relevant_subset(ts), sort=True) in val]
-    pairs = pq.read_table(run / "pairs" / "validation.parquet").to_pylist()
+    pairs = _read_pairs_table(run / "pairs" / "validation.parquet", ["anchor", "positive", "group_id"])
     return RunData(tagsets, heldout, pairs)
+
+
+def _read_pairs_table(path: Path, columns: list[str], *, only: bool = False) -> list[dict]:
+    """Rows of a pair-dataset Parquet file that must have ``columns`` (just those if ``only``);
+    a file that is not one is a one-line InputError naming it."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    try:
+        pf = pq.ParquetFile(path)
+        missing = [c for c in columns if c not in pf.schema_arrow.names]
+        if missing:
+            raise InputError(f"{path}: not a pair-dataset table (missing column{'s' if len(missing) > 1 else ''} "
+                             f"{', '.join(missing)}); rebuild it with 'tagbert pairs'")
+        return pf.read(columns=columns if only else None).to_pylist()
+    except InputError:
+        raise
+    except (pa.ArrowException, OSError, ValueError) as e:
+        raise InputError(f"{path}: not a readable Parquet file [{' '.join(str(e).split())}]") from None
 
 
 # -- sensitivity ----------------------------------------------------------------------------------
@@ -281,7 +298,33 @@ def read_panel(path: str | Path | None = None) -> list[str]:
 
 
 def _slug(name: str) -> str:
-    return "".join(c if c.isalnum() or c in "-_" else "_" for c in name)
+    """A file-name part from a model name: letters, digits, ``-`` and ``_`` only (no ``/``,
+    ``..``, separators or drive letters), at most 80 characters, never empty."""
+    slug = "".join(c if c.isalnum() or c in "-_" else "_" for c in name)[:80]
+    return slug or "model"
+
+
+def _slugs(names: list[str]) -> dict[str, str]:
+    """One distinct slug per model name (two names with the same slug would overwrite each
+    other's figures): the second ``a_b`` becomes ``a_b-2``."""
+    out: dict[str, str] = {}
+    used: set[str] = set()
+    for name in names:
+        base = slug = _slug(name)
+        i = 2
+        while slug in used:
+            slug, i = f"{base}-{i}", i + 1
+        used.add(slug)
+        out[name] = slug
+    return out
+
+
+def _save_figure(fig, path: Path) -> None:
+    """PNG written under a temporary name, then renamed: never a half-written figure."""
+    from ..io import atomic_path
+
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=110, format="png")
 
 
 def plot_heatmap(embed, panel: list[str], path: Path, title: str) -> Path:
@@ -301,7 +344,7 @@ def plot_heatmap(embed, panel: list[str], path: Path, title: str) -> Path:
     fig.colorbar(im, ax=ax, shrink=0.7)
     ax.set_title(f"cosine similarity: {title}", fontsize=9)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    _save_figure(fig, path)
     plt.close(fig)
     return path
 
@@ -325,7 +368,7 @@ def plot_pca(embed, tagsets: list[Tagset], path: Path, title: str, top: int = 8)
     ax.legend(markerscale=4, fontsize=7)
     ax.set_title(f"PCA of embeddings by primary key: {title}", fontsize=9)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    _save_figure(fig, path)
     plt.close(fig)
     return path
 
@@ -335,7 +378,14 @@ def plot_loss(log: Path, path: Path, title: str) -> Path | None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    rows = [json.loads(line) for line in log.read_text().splitlines() if line.strip()]
+    rows = []
+    for line in log.read_text(encoding="utf-8", errors="replace").splitlines():
+        try:  # a run killed while appending leaves a partial line: skip it, keep the rest
+            row = json.loads(line)
+        except ValueError:
+            continue
+        if isinstance(row, dict):
+            rows.append(row)
     tr = [(r["step"], r["loss"]) for r in rows if "loss" in r and "step" in r]
     ev = [(r["step"], r["eval_loss"]) for r in rows if "eval_loss" in r and "step" in r]
     if not tr and not ev:
@@ -347,7 +397,7 @@ def plot_loss(log: Path, path: Path, title: str) -> Path | None:
     ax.set_xlabel("step"), ax.set_ylabel("loss"), ax.legend()
     ax.set_title(f"training loss: {title}", fontsize=9)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    _save_figure(fig, path)
     plt.close(fig)
     return path
 
@@ -452,6 +502,7 @@ def run_eval(model_specs: list[str], out_dir: str | Path, run_dir: str | Path = 
     panel_texts = read_panel(panel) if "figures" in suites else []
     results: dict[str, dict] = {}
     figures: list[str] = []
+    slugs = _slugs([m.name for m in models])
     steps = [(m, s) for m in models for s in suites]
     current: list = [None, None]
     bar = tqdm(steps, desc="tagbert eval", disable=not progress, unit="suite")
@@ -471,7 +522,7 @@ def run_eval(model_specs: list[str], out_dir: str | Path, run_dir: str | Path = 
         elif suite == "linear_probes":
             r["linear_probes"] = linear_probe_scores(embed, data.tagsets, seed)
         elif suite == "figures":
-            slug = _slug(model.name)
+            slug = slugs[model.name]
             figures.append(str(plot_heatmap(embed, panel_texts, out / f"heatmap_{slug}.png", model.name)))
             figures.append(str(plot_pca(embed, data.tagsets, out / f"pca_{slug}.png", model.name)))
             if model.folder is not None and (model.folder / "train_log.jsonl").is_file():
@@ -485,7 +536,11 @@ def run_eval(model_specs: list[str], out_dir: str | Path, run_dir: str | Path = 
                           "sensitivity_bases_all": len(all_bases),
                           "retrieval_corpus": len(rset.docs) if rset else 0},
                "results": results, "tables": _tables(results, names), "figures": figures}
-    (out / "metrics.json").write_text(json.dumps(metrics, indent=2, ensure_ascii=False) + "\n", encoding="utf-8")
-    (out / "report.md").write_text(render_report(metrics), encoding="utf-8")
+    from ..io import atomic_path
+
+    with atomic_path(out / "metrics.json") as tmp:
+        tmp.write_text(json.dumps(metrics, indent=2, ensure_ascii=False) + "\n", encoding="utf-8")
+    with atomic_path(out / "report.md") as tmp:
+        tmp.write_text(render_report(metrics), encoding="utf-8")
     metrics["report"] = str(out / "report.md")
     return metrics
