@@ -10,6 +10,7 @@ import json
 import sys
 from pathlib import Path
 
+from .checks import check_input_file, check_input_folder, check_output_file, check_output_folder
 from .errors import InputError, TagbertError
 
 
@@ -25,10 +26,16 @@ def _config(args):
     return load_config(args.config, args.overrides)
 
 
+def _at_least(value: int, low: int, flag: str) -> None:
+    if value < low:
+        raise InputError(f"{flag} must be at least {low}, got {value}")
+
+
 # -- commands ---------------------------------------------------------------------------------------
 def cmd_extract(args) -> int:
     from .extract import extract
 
+    check_output_file(args.output)
     stats = extract(args.inputs, args.output, progress=not args.quiet)
     print(json.dumps(stats, indent=None if args.quiet else 2))
     return 0
@@ -38,6 +45,7 @@ def cmd_tokenizer(args) -> int:
     from .tokenizer import train_tokenizer
 
     cfg = _config(args)
+    check_output_folder(args.output)
     if args.vocab_size is not None:
         cfg.tokenizer.vocab_size = args.vocab_size
     report = train_tokenizer(args.tagsets, args.output, cfg.tokenizer)
@@ -50,6 +58,7 @@ def cmd_pairs(args) -> int:
     from .relevance import KeyMatcher
 
     cfg = _config(args)
+    check_output_folder(args.output)
     for name in ("pairs_per_group", "val_fraction", "seed"):
         if getattr(args, name) is not None:
             setattr(cfg.pairs, name, getattr(args, name))
@@ -63,7 +72,9 @@ def cmd_pairs(args) -> int:
 def cmd_prepare(args) -> int:
     from .prepare import prepare
 
-    summary = prepare(_config(args), progress=not args.quiet)
+    cfg = _config(args)
+    check_output_folder(cfg.data.out_dir)
+    summary = prepare(cfg, progress=not args.quiet)
     print(summary.to_text())
     return 0
 
@@ -73,6 +84,9 @@ def cmd_embed(args) -> int:
 
     from .embedding import Embedder, parse_line, read_tagset_lines, write_embeddings
 
+    _at_least(args.batch_size, 1, "--batch-size")
+    if args.output:
+        check_output_file(args.output)
     if not args.tagsets and args.input is None:
         if sys.stdin.isatty():
             raise InputError("give tagsets to embed: tagbert embed \"lanes=2;oneway=yes\" "
@@ -119,6 +133,7 @@ def cmd_export(args) -> int:
     check_model_folder(args.model)
     if not args.onnx:
         raise InputError("choose an export format: --onnx")
+    check_output_file(args.output)
     report = export_onnx(args.model, args.output)
     print(json.dumps(report))
     return 0
@@ -127,7 +142,14 @@ def cmd_export(args) -> int:
 def cmd_eval(args) -> int:
     from .evaluation.benchmark import SUITES, run_eval
 
+    _at_least(args.k, 1, "--k")
+    _at_least(args.max_bases, 1, "--max-bases")
     suites = tuple(args.suites.split(",")) if args.suites else SUITES
+    if Path(args.run).exists():  # a missing run folder: run_eval says how to make one
+        check_input_folder(args.run, "a run folder")
+    if args.panel is not None and "figures" in suites:
+        check_input_file(args.panel, "a panel file")
+    check_output_folder(args.output)
     metrics = run_eval(args.models, args.output, args.run, suites=suites, max_bases=args.max_bases,
                        seed=args.seed, k=args.k, panel=args.panel, progress=not args.quiet)
     print(metrics["report"])
@@ -138,8 +160,7 @@ def cmd_neighbors(args) -> int:
     from .embedding import default_model_path
     from .evaluation.benchmark import find_neighbors
 
-    if args.k < 1:
-        raise InputError(f"--k must be at least 1, got {args.k}")
+    _at_least(args.k, 1, "--k")
     for cos, text in find_neighbors(args.tagset, args.model or str(default_model_path()), k=args.k,
                                     corpus=args.corpus):
         print(f"{cos:+.4f}\t{text}")
@@ -228,6 +249,17 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def error_line(e: BaseException) -> str:
+    """One line for an error a user can fix: a TagbertError's message; for an OSError the path
+    and the reason (``X: permission denied``), never a multi-line library text."""
+    if isinstance(e, OSError) and e.filename is not None and e.strerror:
+        where = f"{e.filename}" + (f" -> {e.filename2}" if e.filename2 is not None else "")
+        text = f"{where}: {e.strerror[:1].lower()}{e.strerror[1:]}"
+    else:
+        text = str(e) or type(e).__name__
+    return " ".join(text.split())
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -236,12 +268,12 @@ def main(argv: list[str] | None = None) -> int:
     except TagbertError as e:
         if args.debug:
             raise
-        print(f"tagbert {args.command}: error: {e}", file=sys.stderr)
+        print(f"tagbert {args.command}: error: {error_line(e)}", file=sys.stderr)
         return e.exit_code
     except (OSError, UnicodeDecodeError) as e:
         if args.debug:
             raise
-        print(f"tagbert {args.command}: error: {e}", file=sys.stderr)
+        print(f"tagbert {args.command}: error: {error_line(e)}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
         print(f"tagbert {args.command}: interrupted", file=sys.stderr)

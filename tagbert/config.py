@@ -1,7 +1,9 @@
 """Typed run configs loaded from ``configs/*.yaml``.
 
-A config is a tree of dataclasses. Loading checks every key and type: an unknown key or a value of
-the wrong type is a ConfigError that names the offending path, never silently ignored.
+A config is a tree of dataclasses. Loading checks every key, type and range: an unknown key, a
+value of the wrong type or an impossible one (``train.batch_size: 0``, a fraction above 1; see
+``check_values``) is a ConfigError that names the offending path, never silently ignored. So is a
+config file that is missing, a folder, unreadable, empty, not UTF-8 text or not a YAML mapping.
 Command-line overrides use dotted paths: ``--set pairs.pairs_per_group=10``.
 """
 from __future__ import annotations
@@ -215,6 +217,8 @@ def apply_overrides(data: dict, overrides: list[str]) -> dict:
             value = raw
         node = data
         keys = dotted.strip().split(".")
+        if not all(k.strip() for k in keys):
+            raise ConfigError(f"override {item!r}: empty key (it must look like section.key=value)")
         for k in keys[:-1]:
             node = node.setdefault(k, {})
             if not isinstance(node, dict):
@@ -228,18 +232,82 @@ def load_config(path: str | Path | None = None, overrides: list[str] | None = No
     """Load a YAML run config (or the defaults when ``path`` is None) plus overrides."""
     data: dict = {}
     if path is not None:
-        p = Path(path)
-        if not p.is_file():
-            raise ConfigError(f"config file not found: {p}")
-        try:
-            data = yaml.safe_load(p.read_text(encoding="utf-8")) or {}
-        except yaml.YAMLError as e:
-            raise ConfigError(f"{p}: not valid YAML ({str(e).splitlines()[0]})") from None
-        if not isinstance(data, dict):
-            raise ConfigError(f"{p}: a config must be a mapping of sections")
+        data = _read_yaml(Path(path))
     data = apply_overrides(data, overrides or [])
-    return from_dict(cls, data)
+    cfg = from_dict(cls, data)
+    if isinstance(cfg, RunConfig):
+        check_values(cfg)
+    return cfg
+
+
+def _read_yaml(p: Path) -> dict:
+    """The mapping in a YAML config file; every problem with the file is one ConfigError line."""
+    if not p.exists():
+        raise ConfigError(f"config file not found: {p}")
+    if p.is_dir():
+        raise ConfigError(f"{p}: is a directory, not a config file")
+    try:
+        raw = p.read_bytes()
+    except PermissionError:
+        raise ConfigError(f"{p}: permission denied") from None
+    except OSError as e:
+        raise ConfigError(f"{p}: cannot read the config ({e.strerror or e})") from None
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as e:
+        raise ConfigError(f"{p}: not a YAML text file (invalid UTF-8 at byte {e.start})") from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as e:
+        raise ConfigError(f"{p}: not valid YAML ({str(e).splitlines()[0]})") from None
+    if data is None:
+        raise ConfigError(f"{p}: empty config file (no sections; leave out --config for the defaults)")
+    if not isinstance(data, dict):
+        raise ConfigError(f"{p}: a config must be a mapping of sections, got a {type(data).__name__}")
+    return data
+
+
+# -- values ---------------------------------------------------------------------------------------
+# What every numeric or choice setting must satisfy, as (test, what the message says). Checked
+# after loading, so a config file and --set overrides fail the same way.
+_AT_LEAST_1 = (lambda v: v >= 1, "must be at least 1")
+_AT_LEAST_0 = (lambda v: v >= 0, "must be at least 0")
+_POSITIVE = (lambda v: v > 0, "must be greater than 0")
+_FRACTION = (lambda v: 0 <= v <= 1, "must be in [0, 1]")
+_FRACTION_BELOW_1 = (lambda v: 0 <= v < 1, "must be in [0, 1)")
+_ALL_OR_AT_LEAST_1 = (lambda v: v == -1 or v >= 1, "must be -1 (all) or at least 1")
+_RULES: dict[str, tuple] = {
+    "tokenizer.vocab_size": _AT_LEAST_1, "tokenizer.min_frequency": _AT_LEAST_0,
+    "tokenizer.heldout_fraction": _FRACTION_BELOW_1,
+    "pairs.pairs_per_group": _AT_LEAST_1, "pairs.val_fraction": _FRACTION_BELOW_1,
+    "pairs.augment_multi_member": _FRACTION, "pairs.drop_irrelevant": _FRACTION, "pairs.transplant_max": _AT_LEAST_0,
+    "model.hidden_size": _AT_LEAST_1, "model.num_layers": _AT_LEAST_1, "model.num_heads": _AT_LEAST_1,
+    "model.intermediate_size": _AT_LEAST_1, "model.max_seq_length": (lambda v: v >= 3, "must be at least 3"),
+    "model.dropout": _FRACTION_BELOW_1, "model.init_std": _POSITIVE,
+    "train.loss": (lambda v: v in ("cached", "plain"), "must be 'cached' or 'plain'"),
+    "train.batch_size": _AT_LEAST_1, "train.mini_batch_size": _AT_LEAST_1, "train.epochs": _POSITIVE,
+    "train.max_steps": _ALL_OR_AT_LEAST_1, "train.learning_rate": _POSITIVE, "train.warmup_ratio": _FRACTION,
+    "train.weight_decay": _AT_LEAST_0, "train.scale": _POSITIVE, "train.eval_steps": _AT_LEAST_1,
+    "train.eval_pairs": _ALL_OR_AT_LEAST_1, "train.save_steps": _AT_LEAST_1, "train.save_total_limit": _AT_LEAST_1,
+    "train.logging_steps": _AT_LEAST_1, "train.num_workers": _AT_LEAST_0,
+}
+
+
+def check_values(cfg: RunConfig) -> None:
+    """ConfigError (naming the key) for a value no run can use: a batch size of 0, a fraction of
+    1.5, an unknown loss, attention heads that do not divide the hidden size."""
+    for dotted, (ok, rule) in _RULES.items():
+        section, key = dotted.split(".")
+        value = getattr(getattr(cfg, section), key)
+        if not ok(value):
+            raise ConfigError(f"{dotted}: {rule}, got {value!r}")
+    m = cfg.model
+    if m.hidden_size % m.num_heads:
+        raise ConfigError(f"model.num_heads: must divide model.hidden_size={m.hidden_size}, got {m.num_heads}")
 
 
 def save_config(cfg: Any, path: str | Path) -> None:
-    Path(path).write_text(yaml.safe_dump(to_dict(cfg), sort_keys=False), encoding="utf-8")
+    from .io import atomic_path
+
+    with atomic_path(path) as tmp:
+        tmp.write_text(yaml.safe_dump(to_dict(cfg), sort_keys=False), encoding="utf-8")

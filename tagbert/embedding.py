@@ -37,11 +37,9 @@ def read_tagset_lines(path: str | Path) -> Iterator[Tagset]:
         data = sys.stdin.buffer.read()
         name = "<stdin>"
     else:
-        p = Path(path)
-        if p.is_dir():
-            raise InputError(f"{p}: is a directory, expected a file of tagsets")
-        if not p.is_file():
-            raise InputError(f"input file not found: {p}")
+        from .checks import check_input_file
+
+        p = check_input_file(path, "a file of tagsets")
         data, name = p.read_bytes(), str(p)
     for lineno, raw in enumerate(data.split(b"\n"), 1):
         try:

@@ -8,6 +8,7 @@ absolute difference.
 """
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -43,7 +44,12 @@ def export_onnx(model_path: str | Path, output: str | Path, *, opset: int = 17) 
     enc = TagEncoder.from_pretrained(model_path, freeze=True)
     graph = _ClsGraph.build(enc.bert)
     batch = enc.tokenize(SAMPLE)
-    with atomic_path(output) as tmp:
+    with atomic_path(output) as tmp, warnings.catch_warnings():
+        # The tracer's notes on this graph (a Python bool from the attention mask, the [:, 0]
+        # index) do not apply to it: check_onnx below compares the graph with PyTorch at two
+        # batch sizes and lengths, and a real problem fails there.
+        warnings.filterwarnings("ignore", category=torch.jit.TracerWarning)
+        warnings.filterwarnings("ignore", message=r"Exporting aten::index operator", category=UserWarning)
         with torch.no_grad():
             torch.onnx.export(
                 graph, (batch["input_ids"], batch["attention_mask"]), str(tmp), dynamo=False,

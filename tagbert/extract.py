@@ -29,6 +29,7 @@ from pathlib import Path
 
 import pyarrow as pa
 
+from .checks import check_input_file
 from .errors import InputError
 from .io import atomic_path, expand_inputs
 from .tags import Tagset
@@ -56,16 +57,14 @@ Canonical = tuple[tuple[str, str], ...]
 
 
 # -- reading OSM files ----------------------------------------------------------------------------
+# Names libosmium reads as OSM data (see _describe_osmium_error); a tagsets Parquet never has them.
+OSM_SUFFIXES = (".pbf", ".osm", ".osm.bz2", ".osm.gz", ".opl", ".o5m", ".osc", ".osc.gz", ".osc.bz2")
+
+
 def _check_input_file(path: Path) -> None:
-    """Fail fast, before any reading, on problems that need no parser."""
-    if not path.exists():
-        raise InputError(f"{path}: no such file")
-    if path.is_dir():
-        raise InputError(f"{path}: is a directory, not an OSM file")
-    if not os.access(path, os.R_OK):
-        raise InputError(f"{path}: permission denied")
-    if path.stat().st_size == 0:
-        raise InputError(f"{path}: empty file (0 bytes)")
+    """Fail fast, before any reading, on problems that need no parser (missing, a folder,
+    unreadable, empty)."""
+    check_input_file(path, "an OSM file")
 
 
 def _describe_osmium_error(path: Path, err: BaseException) -> str:
@@ -307,11 +306,7 @@ def read_tagsets(path: str | os.PathLike) -> pa.Table:
     import pyarrow.compute as pc
     import pyarrow.parquet as pq
 
-    path = Path(path)
-    if not path.exists():
-        raise InputError(f"{path}: no such file")
-    if path.is_dir():
-        raise InputError(f"{path}: is a directory, not a tagsets Parquet file")
+    path = check_input_file(path, "a tagsets Parquet file")
     try:
         pf = pq.ParquetFile(path)
         _check_schema(pf.schema_arrow, path)
@@ -319,6 +314,9 @@ def read_tagsets(path: str | os.PathLike) -> pa.Table:
     except InputError:
         raise
     except (pa.ArrowException, OSError, ValueError) as e:
+        if path.name.lower().endswith(OSM_SUFFIXES):
+            raise InputError(f"{path}: an OSM file, not a tagsets Parquet; make one with "
+                             f"'tagbert extract {path} -o tagsets.parquet'") from None
         msg = " ".join(str(e).split())
         raise InputError(f"{path}: not a readable Parquet file [{msg}]") from None
     meta = table.schema.metadata

@@ -70,9 +70,16 @@ def read_pattern_file(path: str | Path | None = None) -> list[str]:
         where = DEFAULT_LIST
     else:
         p = Path(path)
-        if not p.is_file():
+        if not p.exists():
             raise ConfigError(f"irrelevant-key list not found: {p}")
-        text, where = p.read_text(encoding="utf-8"), str(p)
+        try:
+            text, where = p.read_bytes().decode("utf-8"), str(p)
+        except IsADirectoryError:
+            raise ConfigError(f"{p}: is a directory, not an irrelevant-key list") from None
+        except OSError as e:
+            raise ConfigError(f"{p}: cannot read the irrelevant-key list ({e.strerror or e})") from None
+        except UnicodeDecodeError as e:
+            raise ConfigError(f"{p}: not a text file of key patterns (invalid UTF-8 at byte {e.start})") from None
     out = []
     for lineno, line in enumerate(text.splitlines(), 1):
         line = line.split("#", 1)[0].strip()

@@ -3,6 +3,8 @@ from __future__ import annotations
 
 import json
 import random
+import shutil
+import subprocess
 from collections import Counter
 from pathlib import Path
 
@@ -215,10 +217,132 @@ def test_merge_of_files_read_back(helsinki, southeast, both, tmp_path):
 
 
 # -- other formats ----------------------------------------------------------------------------------
+FORMATS = (".osm.pbf", ".osm", ".osm.bz2")
+BUNDLED = ("helsinki", "southeast-finland")
+
+
+@pytest.fixture(scope="module")
+def osm_file(tmp_path_factory, helsinki_pbf, southeast_finland_pbf):
+    """(name, suffix) -> the bundled file in that format (converted once per module by pyosmium)."""
+    src = {"helsinki": helsinki_pbf, "southeast-finland": southeast_finland_pbf}
+    d = tmp_path_factory.mktemp("converted")
+    cache: dict = {}
+
+    def get(name: str, suffix: str) -> Path:
+        if suffix == ".osm.pbf":
+            return src[name]
+        if (name, suffix) not in cache:
+            cache[name, suffix] = convert(src[name], d / f"{name}{suffix}")
+        return cache[name, suffix]
+
+    return get
+
+
+@pytest.fixture(scope="module")
+def table_of(osm_file, helsinki, southeast):
+    """(name, suffix) -> extract_tagsets of that file (extracted once per module)."""
+    cache = {("helsinki", ".osm.pbf"): helsinki, ("southeast-finland", ".osm.pbf"): southeast}
+
+    def get(name: str, suffix: str) -> pa.Table:
+        if (name, suffix) not in cache:
+            cache[name, suffix] = extract_tagsets([osm_file(name, suffix)])
+        return cache[name, suffix]
+
+    return get
+
+
+@pytest.mark.parametrize("name", BUNDLED)
 @pytest.mark.parametrize("suffix", [".osm", ".osm.bz2"])
-def test_xml_formats_give_the_same_table(helsinki_pbf, helsinki, tmp_path, suffix):
-    f = convert(helsinki_pbf, tmp_path / f"helsinki{suffix}")
-    assert extract_tagsets([f]).equals(helsinki)  # same rows; only the file name in the metadata differs
+def test_xml_formats_give_the_same_table(table_of, name, suffix):
+    # same rows; only the file name in the metadata differs
+    assert table_of(name, suffix).equals(table_of(name, ".osm.pbf"))
+
+
+# -- conservation: every tagged object counted once ------------------------------------------------
+def libosmium_tagged_objects(path: Path) -> dict:
+    """libosmium's own count of the objects with at least one tag, read without any filter."""
+    counts = {"nodes": 0, "ways": 0, "relations": 0}
+    kinds = {osmium.osm.Node: "nodes", osmium.osm.Way: "ways", osmium.osm.Relation: "relations"}
+    for o in osmium.FileProcessor(str(path), osmium.osm.NODE | osmium.osm.WAY | osmium.osm.RELATION):
+        if len(o.tags) > 0:
+            counts[kinds[type(o)]] += 1
+    counts["objects"] = counts["nodes"] + counts["ways"] + counts["relations"]
+    return counts
+
+
+@pytest.mark.parametrize("name", BUNDLED)
+@pytest.mark.parametrize("suffix", FORMATS)
+def test_counts_sum_to_libosmium_tagged_objects(osm_file, table_of, name, suffix):
+    """Sum of tagset counts = tagged objects in the input, per object type, in every format."""
+    expected = libosmium_tagged_objects(osm_file(name, suffix))
+    got = totals(table_of(name, suffix))
+    assert {k: got[k] for k in expected} == expected
+    assert expected["objects"] == (HELSINKI if name == "helsinki" else SOUTHEAST)["objects"]
+
+
+def _osmium_tool() -> str:
+    tool = shutil.which("osmium")
+    if tool is None:
+        pytest.skip("osmium-tool (the osmium command) is not installed")
+    return tool
+
+
+@pytest.mark.parametrize("name", BUNDLED)
+@pytest.mark.parametrize("suffix", FORMATS)
+def test_counts_match_osmium_tool(osm_file, table_of, name, suffix, tmp_path):
+    """``osmium tags-filter -R FILE 'nwr/*'`` keeps exactly the objects with a tag; its
+    ``fileinfo -e`` counts must equal the extract's per-type sums."""
+    tool = _osmium_tool()
+    tagged = tmp_path / "tagged.osm.pbf"
+    subprocess.run([tool, "tags-filter", "-R", str(osm_file(name, suffix)), "nwr/*", "-o", str(tagged), "-O"],
+                   check=True, capture_output=True)
+    info = json.loads(subprocess.run([tool, "fileinfo", "-e", "-j", str(tagged)], check=True,
+                                     capture_output=True, text=True).stdout)
+    count = info["data"]["count"]
+    got = totals(table_of(name, suffix))
+    assert {k: count[k] for k in ("nodes", "ways", "relations")} == {k: got[k] for k in ("nodes", "ways", "relations")}
+
+
+@pytest.mark.parametrize("name", BUNDLED)
+def test_key_counts_match_osmium_tags_count(osm_file, table_of, name):
+    """``osmium tags-count FILE``: objects per key; from the extract, the sum of the counts of the
+    tagsets holding that key."""
+    tool = _osmium_tool()
+    out = subprocess.run([tool, "tags-count", str(osm_file(name, ".osm.pbf"))], check=True,
+                         capture_output=True, text=True).stdout
+    theirs = {}
+    for line in out.splitlines():
+        n, quoted = line.split("\t", 1)
+        theirs[json.loads(quoted)] = int(n)
+    ours: Counter = Counter()
+    d = table_of(name, ".osm.pbf").to_pydict()
+    for keys, c in zip(d["keys"], d["count"]):
+        for k in set(keys):
+            ours[k] += c
+    assert dict(ours) == theirs
+
+
+def test_merge_of_extract_files_equals_joint_extraction(helsinki_pbf, southeast_finland_pbf, both, tmp_path):
+    """Per-file extracts written by ``extract`` and read back merge into exactly the joint extract
+    (rows, counts, metadata, and byte for byte once written), and the counts still sum to
+    libosmium's count of tagged objects in both files."""
+    h, s, joint = tmp_path / "h.parquet", tmp_path / "s.parquet", tmp_path / "both.parquet"
+    extract([helsinki_pbf], h, progress=False)
+    extract([southeast_finland_pbf], s, progress=False)
+    extract([helsinki_pbf, southeast_finland_pbf], joint, progress=False)
+    merged = merge_tagsets([read_tagsets(h), read_tagsets(s)])
+    assert merged.equals(read_tagsets(joint), check_metadata=True)
+    assert merged.equals(both, check_metadata=True)
+    write_tagsets(merged, tmp_path / "merged.parquet")
+    assert (tmp_path / "merged.parquet").read_bytes() == joint.read_bytes()
+    lib = [libosmium_tagged_objects(p) for p in (helsinki_pbf, southeast_finland_pbf)]
+    assert totals(merged)["objects"] == lib[0]["objects"] + lib[1]["objects"]
+
+
+def test_merge_across_formats_equals_joint_extraction(table_of, both):
+    merged = merge_tagsets([table_of("helsinki", ".osm.bz2"), table_of("southeast-finland", ".osm")])
+    assert merged.equals(both)  # the rows; the metadata names the .osm/.osm.bz2 inputs
+    assert json.loads(merged.schema.metadata[b"tagbert.inputs"]) == ["helsinki.osm.bz2", "southeast-finland.osm"]
 
 
 # -- bad input --------------------------------------------------------------------------------------
