@@ -15,3 +15,18 @@ def bundled_tagsets(tmp_path_factory) -> Path:
         extract(["bundled"], out, progress=False)
         _CACHE["tagsets"] = out
     return _CACHE["tagsets"]
+
+
+def small_run(folder: Path, tagsets_path: Path, every: int, **pairs) -> Path:
+    """A run folder (every ``every``-th bundled tagset in tagsets.parquet, and pairs/ built with
+    ``PairsConfig(**pairs)``) small enough for 'tagbert eval' in seconds."""
+    import pyarrow.parquet as pq
+
+    from tagbert.config import PairsConfig
+    from tagbert.pairs import build_pairs
+
+    table = pq.read_table(tagsets_path)
+    small = table.take(list(range(0, table.num_rows, every)))
+    pq.write_table(small.replace_schema_metadata(table.schema.metadata), folder / "tagsets.parquet")
+    build_pairs(folder / "tagsets.parquet", folder / "pairs", PairsConfig(**pairs))
+    return folder

@@ -211,18 +211,10 @@ def test_linear_probes_on_bag_of_tags():
 # -- the CLI end to end ---------------------------------------------------------------------------
 @pytest.fixture(scope="module")
 def tiny_run(tmp_path_factory, bundled_tagsets_path):
-    import pyarrow.parquet as pq
+    from ._data import small_run
 
-    from tagbert.config import PairsConfig
-    from tagbert.pairs import build_pairs
-
-    run = tmp_path_factory.mktemp("evalrun")
-    table = pq.read_table(bundled_tagsets_path)
-    small = table.take(list(range(0, table.num_rows, 15)))
-    pq.write_table(small.replace_schema_metadata(table.schema.metadata), run / "tagsets.parquet")
-    build_pairs(run / "tagsets.parquet", run / "pairs", PairsConfig(pairs_per_group=2, hard_negatives=True,
-                                                                     val_fraction=0.3))
-    return run
+    return small_run(tmp_path_factory.mktemp("evalrun"), bundled_tagsets_path, 15, pairs_per_group=2,
+                     hard_negatives=True, val_fraction=0.3)
 
 
 def test_cli_eval_writes_report(tiny_run, untrained_model, tmp_path, capsys):

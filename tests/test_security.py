@@ -138,17 +138,9 @@ def zoo(tmp_path_factory, untrained_model):
 @pytest.fixture(scope="module")
 def tiny_run(tmp_path_factory, bundled_tagsets_path):
     """A run folder (tagsets.parquet + pairs/) small enough for 'tagbert eval' in a second."""
-    import pyarrow.parquet as pq
+    from ._data import small_run
 
-    from tagbert.config import PairsConfig
-    from tagbert.pairs import build_pairs
-
-    run = tmp_path_factory.mktemp("secrun")
-    table = pq.read_table(bundled_tagsets_path)
-    small = table.take(list(range(0, table.num_rows, 40)))
-    pq.write_table(small.replace_schema_metadata(table.schema.metadata), run / "tagsets.parquet")
-    build_pairs(run / "tagsets.parquet", run / "pairs", PairsConfig(pairs_per_group=1, val_fraction=0.3))
-    return run
+    return small_run(tmp_path_factory.mktemp("secrun"), bundled_tagsets_path, 40, pairs_per_group=1, val_fraction=0.3)
 
 
 # -- the loaders ----------------------------------------------------------------------------------
