@@ -20,10 +20,13 @@ def _add_config_args(p: argparse.ArgumentParser) -> None:
                    help="override a config value, e.g. --set pairs.pairs_per_group=10 (repeatable)")
 
 
-def _config(args):
+def _config(args, flags: dict | None = None):
+    """The config with --set overrides, then the command's own flags (``{"section.key": value}``,
+    None meaning not given) on top, all checked the same way."""
     from .config import load_config
 
-    return load_config(args.config, args.overrides)
+    extra = [f"{k}={json.dumps(v)}" for k, v in (flags or {}).items() if v is not None]
+    return load_config(args.config, list(args.overrides) + extra)
 
 
 def _at_least(value: int, low: int, flag: str) -> None:
@@ -44,10 +47,8 @@ def cmd_extract(args) -> int:
 def cmd_tokenizer(args) -> int:
     from .tokenizer import train_tokenizer
 
-    cfg = _config(args)
+    cfg = _config(args, {"tokenizer.vocab_size": args.vocab_size})
     check_output_folder(args.output)
-    if args.vocab_size is not None:
-        cfg.tokenizer.vocab_size = args.vocab_size
     report = train_tokenizer(args.tagsets, args.output, cfg.tokenizer)
     print(json.dumps(report, indent=2))
     return 0
@@ -57,13 +58,9 @@ def cmd_pairs(args) -> int:
     from .pairs import build_pairs
     from .relevance import KeyMatcher
 
-    cfg = _config(args)
+    cfg = _config(args, {"pairs.pairs_per_group": args.pairs_per_group, "pairs.val_fraction": args.val_fraction,
+                         "pairs.seed": args.seed, "pairs.hard_negatives": True if args.hard_negatives else None})
     check_output_folder(args.output)
-    for name in ("pairs_per_group", "val_fraction", "seed"):
-        if getattr(args, name) is not None:
-            setattr(cfg.pairs, name, getattr(args, name))
-    if args.hard_negatives:
-        cfg.pairs.hard_negatives = True
     report = build_pairs(args.tagsets, args.output, cfg.pairs, KeyMatcher.from_config(cfg.relevance))
     print(json.dumps(report, indent=2))
     return 0

@@ -303,16 +303,18 @@ CASES: list[Case] = [
     *_tagsets_cases("tokenizer", lambda b, t: ["tokenizer", t, "-o", b.out("tok")]),
     Case("tokenizer/output-is-a-file", lambda b: ["tokenizer", b.tagsets, "-o", b.text("tok")], "{bad}: is a file"),
     Case("tokenizer/vocab-size-zero", lambda b: ["tokenizer", b.tagsets, "-o", b.out("tok"), "--vocab-size", "0"],
-         "tokenizer.vocab_size=0 is too small"),
+         "tokenizer.vocab_size: must be at least 1, got 0"),  # the flag is checked like the config key
+    Case("tokenizer/vocab-size-too-small", lambda b: ["tokenizer", b.tagsets, "-o", b.out("tok"), "--vocab-size", "10"],
+         "tokenizer.vocab_size=10 is too small"),
     *_cfg_cases("tokenizer", lambda b, extra: ["tokenizer", b.tagsets, "-o", b.out("tok"), *extra]),
 
     # pairs
     *_tagsets_cases("pairs", lambda b, t: ["pairs", t, "-o", b.out("pairs")]),
     Case("pairs/output-is-a-file", lambda b: ["pairs", b.tagsets, "-o", b.text("pairs")], "{bad}: is a file"),
     Case("pairs/pairs-per-group-zero", lambda b: ["pairs", b.tagsets, "-o", b.out("p"), "--pairs-per-group", "0"],
-         "pairs.pairs_per_group must be at least 1, got 0"),
+         "pairs.pairs_per_group: must be at least 1, got 0"),
     Case("pairs/val-fraction-too-big", lambda b: ["pairs", b.tagsets, "-o", b.out("p"), "--val-fraction", "1.5"],
-         "pairs.val_fraction must be in [0, 1), got 1.5"),
+         "pairs.val_fraction: must be in [0, 1), got 1.5"),
     Case("pairs/relevance-file-missing", lambda b: ["pairs", b.tagsets, "-o", b.out("p"),
                                                     "--set", f"relevance.file={b.missing('keys.txt')}"],
          "irrelevant-key list not found: {bad}"),
