@@ -8,6 +8,22 @@ import torch
 from sentence_transformers.base.sampler import DefaultBatchSampler
 
 
+def row_lengths(dataset) -> list[int]:
+    """Per row, the length in characters of its longest text (anchor, positive, negative).
+
+    Computed in Arrow over whole columns: indexing a ``datasets`` column row by row took 30 s
+    for the 86k bundled training pairs, at every start of a run."""
+    import pyarrow.compute as pc
+
+    text_cols = [c for c in ("anchor", "positive", "negative") if c in dataset.column_names]
+    if not text_cols or len(dataset) == 0:
+        return [0] * len(dataset)
+    table = dataset.with_format("arrow")[:]  # the rows in dataset order (select/shuffle applied)
+    lengths = [pc.utf8_length(table[c]) for c in text_cols]
+    longest = lengths[0] if len(lengths) == 1 else pc.max_element_wise(*lengths)
+    return longest.to_pylist()
+
+
 class LengthSortedBatchSampler(DefaultBatchSampler):
     """Random batches (a fresh permutation per epoch, from ``seed + epoch``), each batch's rows
     ordered by text length. The loss does not depend on the order inside a batch, but the cached
@@ -17,9 +33,7 @@ class LengthSortedBatchSampler(DefaultBatchSampler):
     def __init__(self, dataset, batch_size, drop_last, valid_label_columns=None, generator=None, seed=0):
         super().__init__(dataset, batch_size=batch_size, drop_last=drop_last,
                          valid_label_columns=valid_label_columns, generator=generator, seed=seed)
-        text_cols = [c for c in ("anchor", "positive", "negative") if c in dataset.column_names]
-        cols = [dataset[c] for c in text_cols]
-        self.lengths = [max(len(col[i]) for col in cols) for i in range(len(dataset))]
+        self.lengths = row_lengths(dataset)
         self.n = len(dataset)
 
     def __len__(self) -> int:
