@@ -307,7 +307,6 @@ def check_values(cfg: RunConfig) -> None:
 
 
 def save_config(cfg: Any, path: str | Path) -> None:
-    from .io import atomic_path
+    from .io import write_text
 
-    with atomic_path(path) as tmp:
-        tmp.write_text(yaml.safe_dump(to_dict(cfg), sort_keys=False), encoding="utf-8")
+    write_text(path, yaml.safe_dump(to_dict(cfg), sort_keys=False))

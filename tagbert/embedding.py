@@ -129,7 +129,7 @@ FORMATS = ("json", "jsonl", "npy", "parquet")
 def write_embeddings(vectors: np.ndarray, texts: list[str], fmt: str, output: str | None) -> None:
     """json: one JSON array per line; jsonl: {"tagset", "embedding"} per line; npy: a float32
     (n, d) array (needs --output); parquet: an embedding store (needs --output, see store.py)."""
-    from .io import atomic_path
+    from .io import atomic_path, write_text
 
     if fmt not in FORMATS:
         raise InputError(f"unknown format {fmt!r}; choose one of {', '.join(FORMATS)}")
@@ -149,8 +149,7 @@ def write_embeddings(vectors: np.ndarray, texts: list[str], fmt: str, output: st
              json.dumps({"tagset": t, "embedding": [round(float(x), 7) for x in v]}, ensure_ascii=False)
              for t, v in zip(texts, vectors))
     if output:
-        with atomic_path(output) as tmp:
-            tmp.write_text("".join(line + "\n" for line in lines), encoding="utf-8")
+        write_text(output, "".join(line + "\n" for line in lines))
     else:
         for line in lines:
             sys.stdout.write(line + "\n")

@@ -4,6 +4,7 @@ from __future__ import annotations
 import contextlib
 import ctypes
 import errno
+import json
 import os
 import re
 import shutil
@@ -77,6 +78,37 @@ def atomic_path(dest: str | os.PathLike, *, is_dir: bool = False) -> Iterator[Pa
         with _LOCK:
             _IN_PROGRESS.discard(str(tmp))
     _remove_stale_siblings(dest)
+
+
+def write_text(dest: str | os.PathLike, text: str) -> Path:
+    """Write ``text`` (UTF-8) to ``dest`` atomically: the old file or the new one, never half."""
+    with atomic_path(dest) as tmp:
+        tmp.write_text(text, encoding="utf-8")
+    return Path(dest)
+
+
+def save_figure(fig, dest: str | os.PathLike, **savefig_kwargs) -> Path:
+    """Save a matplotlib figure as a PNG at ``dest`` atomically."""
+    with atomic_path(dest) as tmp:
+        fig.savefig(tmp, format="png", **savefig_kwargs)
+    return Path(dest)
+
+
+def read_jsonl(path: str | os.PathLike) -> list[dict]:
+    """The JSON-object rows of a JSON-lines log (missing file: none). A line cut off by a
+    process killed while appending, or anything that is not an object, is skipped."""
+    p = Path(path)
+    if not p.is_file():
+        return []
+    rows = []
+    for line in p.read_text(encoding="utf-8", errors="replace").splitlines():
+        try:
+            row = json.loads(line)
+        except ValueError:
+            continue
+        if isinstance(row, dict):
+            rows.append(row)
+    return rows
 
 
 _LOCK = threading.Lock()

@@ -78,40 +78,14 @@ def find_checkpoints(checkpoints: Path, world: int = 1) -> tuple[Path | None, li
     return None, incomplete
 
 
-def last_checkpoint(checkpoints: Path) -> Path | None:
-    return find_checkpoints(checkpoints)[0]
-
-
-def _read_log(log: Path) -> list[dict]:
-    """The rows of train_log.jsonl; a line cut off by a kill is skipped."""
-    rows = []
-    for line in log.read_text(encoding="utf-8").splitlines() if log.is_file() else []:
-        try:
-            row = json.loads(line)
-        except ValueError:
-            continue
-        if isinstance(row, dict):
-            rows.append(row)
-    return rows
-
-
 def _truncate_log(log: Path, step: int) -> None:
     """Drop the log rows written after ``step`` (by a run that was killed later), so the resumed
-    run's rows follow on without duplicates."""
-    if not log.is_file():
-        return
-    keep = []
-    for line in log.read_text(encoding="utf-8").splitlines():
-        try:
-            row = json.loads(line)
-        except ValueError:  # a row cut off by the kill
-            continue
-        if isinstance(row, dict) and isinstance(row.get("step"), int) and row["step"] <= step:
-            keep.append(line)
-    from .io import atomic_path
+    run's rows follow on without duplicates; a row cut off by the kill goes too."""
+    from .io import read_jsonl, write_text
 
-    with atomic_path(log) as tmp:
-        tmp.write_text("".join(f"{line}\n" for line in keep), encoding="utf-8")
+    if log.is_file():
+        keep = [r for r in read_jsonl(log) if isinstance(r.get("step"), int) and r["step"] <= step]
+        write_text(log, "".join(json.dumps(r) + "\n" for r in keep))
 
 
 def _require_inputs(paths: dict[str, Path]) -> None:
@@ -147,10 +121,9 @@ def plot_losses(log_rows: list[dict], out: Path, ln_batch: float | None = None) 
     ax.grid(alpha=0.3)
     ax.legend()
     fig.tight_layout()
-    from .io import atomic_path
+    from .io import save_figure
 
-    with atomic_path(out) as tmp:
-        fig.savefig(tmp, format="png")
+    save_figure(fig, out)
     plt.close(fig)
     return out
 
@@ -298,10 +271,10 @@ def _write_outputs(model, trainer, cfg: RunConfig, paths: dict[str, Path], secon
     """Loss plot, results.json (losses, held-out triplets, probe panel) and the model folder."""
     from .evaluation.probes import quick_probes
     from .evaluation.triplets import heldout_triplets
-    from .io import atomic_path
+    from .io import atomic_path, read_jsonl, write_text
 
     t = cfg.train
-    rows = _read_log(paths["log"])
+    rows = read_jsonl(paths["log"])
     # chance level: every candidate equally likely (a hard negative per row doubles the candidates)
     chance = math.log(t.batch_size * (2 if t.hard_negatives else 1))
     plot_losses(rows, paths["plot"], chance)
@@ -319,8 +292,7 @@ def _write_outputs(model, trainer, cfg: RunConfig, paths: dict[str, Path], secon
         "heldout_one_edit_triplets": heldout_triplets(embed, paths["pairs"], seed=t.seed),
         "probes": quick_probes(embed),
     }
-    with atomic_path(paths["results"]) as tmp:
-        tmp.write_text(json.dumps(results, indent=2), encoding="utf-8")
+    write_text(paths["results"], json.dumps(results, indent=2))
     with atomic_path(paths["model"], is_dir=True) as tmp:
         model.save(str(tmp), create_model_card=False)
         write_model_card(tmp, cfg, results, paths)

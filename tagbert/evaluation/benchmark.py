@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
+from ..io import read_jsonl, save_figure, write_text
 from ..relevance import KeyMatcher
 from ..tags import Tagset, parse, serialize
 from .edits import IRRELEVANT_EDITS, MEANINGFUL_EDITS, edit_rng
@@ -319,14 +320,6 @@ def _slugs(names: list[str]) -> dict[str, str]:
     return out
 
 
-def _save_figure(fig, path: Path) -> None:
-    """PNG written under a temporary name, then renamed: never a half-written figure."""
-    from ..io import atomic_path
-
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=110, format="png")
-
-
 def plot_heatmap(embed, panel: list[str], path: Path, title: str) -> Path:
     import matplotlib
     matplotlib.use("Agg")
@@ -344,7 +337,7 @@ def plot_heatmap(embed, panel: list[str], path: Path, title: str) -> Path:
     fig.colorbar(im, ax=ax, shrink=0.7)
     ax.set_title(f"cosine similarity: {title}", fontsize=9)
     fig.tight_layout()
-    _save_figure(fig, path)
+    save_figure(fig, path, dpi=110)
     plt.close(fig)
     return path
 
@@ -368,7 +361,7 @@ def plot_pca(embed, tagsets: list[Tagset], path: Path, title: str, top: int = 8)
     ax.legend(markerscale=4, fontsize=7)
     ax.set_title(f"PCA of embeddings by primary key: {title}", fontsize=9)
     fig.tight_layout()
-    _save_figure(fig, path)
+    save_figure(fig, path, dpi=110)
     plt.close(fig)
     return path
 
@@ -378,14 +371,7 @@ def plot_loss(log: Path, path: Path, title: str) -> Path | None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    rows = []
-    for line in log.read_text(encoding="utf-8", errors="replace").splitlines():
-        try:  # a run killed while appending leaves a partial line: skip it, keep the rest
-            row = json.loads(line)
-        except ValueError:
-            continue
-        if isinstance(row, dict):
-            rows.append(row)
+    rows = read_jsonl(log)  # a line cut off by a killed run is skipped
     tr = [(r["step"], r["loss"]) for r in rows if "loss" in r and "step" in r]
     ev = [(r["step"], r["eval_loss"]) for r in rows if "eval_loss" in r and "step" in r]
     if not tr and not ev:
@@ -397,7 +383,7 @@ def plot_loss(log: Path, path: Path, title: str) -> Path | None:
     ax.set_xlabel("step"), ax.set_ylabel("loss"), ax.legend()
     ax.set_title(f"training loss: {title}", fontsize=9)
     fig.tight_layout()
-    _save_figure(fig, path)
+    save_figure(fig, path, dpi=110)
     plt.close(fig)
     return path
 
@@ -536,11 +522,7 @@ def run_eval(model_specs: list[str], out_dir: str | Path, run_dir: str | Path = 
                           "sensitivity_bases_all": len(all_bases),
                           "retrieval_corpus": len(rset.docs) if rset else 0},
                "results": results, "tables": _tables(results, names), "figures": figures}
-    from ..io import atomic_path
-
-    with atomic_path(out / "metrics.json") as tmp:
-        tmp.write_text(json.dumps(metrics, indent=2, ensure_ascii=False) + "\n", encoding="utf-8")
-    with atomic_path(out / "report.md") as tmp:
-        tmp.write_text(render_report(metrics), encoding="utf-8")
+    write_text(out / "metrics.json", json.dumps(metrics, indent=2, ensure_ascii=False) + "\n")
+    write_text(out / "report.md", render_report(metrics))
     metrics["report"] = str(out / "report.md")
     return metrics
