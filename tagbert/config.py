@@ -59,9 +59,23 @@ class PairsConfig:
     """Per irrelevant tag: probability it is dropped when a positive is synthesised."""
     transplant_max: int = 3
     """Up to this many irrelevant tags transplanted from other real tagsets into a positive."""
+    generated_irrelevant: float = 0.0
+    """Probability that a synthesised positive gets irrelevant tags from the generator
+    (tagbert/irrelevant_tags.py: every key family on the list, names in many scripts) instead of
+    tags transplanted from a real tagset of the split."""
+    anchor_irrelevant: float = 0.0
+    """Probability that the anchor itself also gets generated irrelevant tags, so both sides of a
+    pair differ in them (otherwise one side is often the bare tagset)."""
     hard_negatives: bool = False
     """Add a ``negative`` column: the anchor with one meaningful tag edited (value changed to
     another one seen with that key, or a tag removed or added)."""
+    focus_keys_weight: float = 1.0
+    """How much more often a one-edit hard negative edits a road/lane or POI-class key
+    (tagbert/pairs.py FOCUS_KEYS) than any other meaningful key of the anchor."""
+    numeric_neighbours: float = 0.0
+    """Probability that a numeric value (``lanes=2``, ``maxspeed=50``, ``30 mph``) is edited to a
+    neighbouring number (3, 60, 40 mph) rather than to another value seen with the key, so the
+    model learns to read numbers instead of memorising values."""
     seed: int = 0
 
 
@@ -71,6 +85,21 @@ class DataConfig:
     """OSM files (.osm.pbf, .osm, .osm.bz2). ``bundled`` means the extracts shipped in the package."""
     out_dir: str = "runs/quickstart"
     """Run directory: tagsets.parquet, tokenizer/, pairs/ and model/ go below it."""
+    synthetic_tagsets: int = 0
+    """Tagsets drawn from the iD editor's presets (tagbert/synthetic.py) and added to the corpus
+    beside the real ones, labelled ``synthetic:presets`` (0: real OSM data only). A city covers a
+    sliver of the world's tagging; the presets cover all of it."""
+    synthetic_irrelevant: float = 0.5
+    """Share of synthetic tagsets that also get generated irrelevant tags (names, addresses,
+    import IDs), as real elements have; the tokenizer learns those keys and scripts from them."""
+    heldout_presets: float = 0.0
+    """Share of presets never drawn for the corpus (by a hash of the preset id), so that
+    ``tagbert eval`` can measure presets the model never saw."""
+    heldout_families: list[str] = field(default_factory=list)
+    """Irrelevant-tag families (tagbert/irrelevant_tags.py FAMILIES) the generator never uses in
+    this run, so that ``tagbert eval`` can measure invariance to keys the model never saw varied."""
+    seed: int = 0
+    """Seed of the synthetic corpus."""
 
 
 @dataclass
@@ -99,7 +128,9 @@ class ModelConfig:
 @dataclass
 class TrainConfig:
     loss: str = "cached"
-    """``cached`` (GradCache: memory set by mini_batch_size) or ``plain`` MNRL."""
+    """``cached`` (GradCache: memory set by mini_batch_size) or ``plain`` MNRL, each anchor ->
+    candidates only; ``cached_symmetric`` / ``symmetric`` also score positive -> anchors and average
+    both directions, as the paper's released script (CachedMultipleNegativesSymmetricRankingLoss)."""
     batch_size: int = 512
     """Pairs per optimizer step; every other pair in the batch is a negative (paper: 5120)."""
     mini_batch_size: int = 128
@@ -270,6 +301,7 @@ def _read_yaml(p: Path) -> dict:
 # -- values ---------------------------------------------------------------------------------------
 # What every numeric or choice setting must satisfy, as (test, what the message says). Checked
 # after loading, so a config file and --set overrides fail the same way.
+LOSSES = ("cached", "plain", "cached_symmetric", "symmetric")
 _AT_LEAST_1 = (lambda v: v >= 1, "must be at least 1")
 _AT_LEAST_0 = (lambda v: v >= 0, "must be at least 0")
 _POSITIVE = (lambda v: v > 0, "must be greater than 0")
@@ -281,10 +313,14 @@ _RULES: dict[str, tuple] = {
     "tokenizer.heldout_fraction": _FRACTION_BELOW_1,
     "pairs.pairs_per_group": _AT_LEAST_1, "pairs.val_fraction": _FRACTION_BELOW_1,
     "pairs.augment_multi_member": _FRACTION, "pairs.drop_irrelevant": _FRACTION, "pairs.transplant_max": _AT_LEAST_0,
+    "pairs.generated_irrelevant": _FRACTION, "pairs.anchor_irrelevant": _FRACTION,
+    "pairs.focus_keys_weight": _POSITIVE, "pairs.numeric_neighbours": _FRACTION,
+    "data.synthetic_tagsets": _AT_LEAST_0, "data.synthetic_irrelevant": _FRACTION,
+    "data.heldout_presets": _FRACTION_BELOW_1,
     "model.hidden_size": _AT_LEAST_1, "model.num_layers": _AT_LEAST_1, "model.num_heads": _AT_LEAST_1,
     "model.intermediate_size": _AT_LEAST_1, "model.max_seq_length": (lambda v: v >= 3, "must be at least 3"),
     "model.dropout": _FRACTION_BELOW_1, "model.init_std": _POSITIVE,
-    "train.loss": (lambda v: v in ("cached", "plain"), "must be 'cached' or 'plain'"),
+    "train.loss": (lambda v: v in LOSSES, "must be one of " + ", ".join(repr(x) for x in LOSSES)),
     "train.batch_size": _AT_LEAST_1, "train.mini_batch_size": _AT_LEAST_1, "train.epochs": _POSITIVE,
     "train.max_steps": _ALL_OR_AT_LEAST_1, "train.learning_rate": _POSITIVE, "train.warmup_ratio": _FRACTION,
     "train.weight_decay": _AT_LEAST_0, "train.scale": _POSITIVE, "train.eval_steps": _AT_LEAST_1,
@@ -301,6 +337,13 @@ def check_values(cfg: RunConfig) -> None:
         value = getattr(getattr(cfg, section), key)
         if not ok(value):
             raise ConfigError(f"{dotted}: {rule}, got {value!r}")
+    if cfg.data.heldout_families:
+        from .irrelevant_tags import FAMILIES
+
+        unknown = [f for f in cfg.data.heldout_families if f not in FAMILIES]
+        if unknown:
+            raise ConfigError(f"data.heldout_families: unknown family {unknown[0]!r} "
+                              f"(known: {', '.join(sorted(FAMILIES))})")
     m = cfg.model
     if m.hidden_size % m.num_heads:
         raise ConfigError(f"model.num_heads: must divide model.hidden_size={m.hidden_size}, got {m.num_heads}")

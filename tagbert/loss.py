@@ -34,7 +34,8 @@ from sentence_transformers.util import all_gather, all_gather_with_grad, cos_sim
 NO_GROUP = -1
 """Group id of a hard negative that is no real group; it never equals any group."""
 
-__all__ = ["NO_GROUP", "group_masked_infonce", "GroupMaskedMNRL", "CachedGroupMaskedMNRL", "to_loss_dataset"]
+__all__ = ["NO_GROUP", "group_masked_infonce", "symmetric_group_masked_infonce", "GroupMaskedMNRL",
+           "CachedGroupMaskedMNRL", "to_loss_dataset"]
 
 
 def group_masked_infonce(
@@ -79,6 +80,34 @@ def group_masked_infonce(
     return F.cross_entropy(logits.masked_fill(same_group, float("-inf")), positives)
 
 
+def symmetric_group_masked_infonce(
+    anchors: Tensor,
+    candidates: Tensor,
+    anchor_groups: Tensor,
+    candidate_groups: Tensor,
+    all_anchors: Tensor,
+    all_anchor_groups: Tensor,
+    scale: float = 20.0,
+    rank: int = 0,
+    world_size: int = 1,
+    *,
+    rows: slice = slice(None),
+    similarity_fct: Callable[[Tensor, Tensor], Tensor] = cos_sim,
+) -> Tensor:
+    """The mean of both directions, as sentence-transformers' symmetric MNRL (SDTagNet's released
+    script): anchor -> candidates (:func:`group_masked_infonce`) and positive -> anchors, where
+    each local positive must pick its own anchor among the anchors of every process
+    (``all_anchors``, ``(world_size * b, d)``, rank after rank), same-group anchors masked out
+    in both directions. Hard negatives take part only in the first direction, as in ST."""
+    b = anchors.size(0)
+    forward = group_masked_infonce(anchors, candidates, anchor_groups, candidate_groups, scale, rank, world_size,
+                                   rows=rows, similarity_fct=similarity_fct)
+    positives = candidates[rank * b:(rank + 1) * b]  # this process's positive column
+    backward = group_masked_infonce(positives, all_anchors, anchor_groups, all_anchor_groups, scale, rank,
+                                    world_size, rows=rows, similarity_fct=similarity_fct)
+    return (forward + backward) / 2
+
+
 def _column_groups(labels: Tensor | None, n_candidate_columns: int, batch_size: int) -> Tensor:
     """``labels`` as a ``(batch, n_candidate_columns)`` int64 tensor of groups (see the module doc)."""
     if labels is None:
@@ -104,13 +133,15 @@ def _column_groups(labels: Tensor | None, n_candidate_columns: int, batch_size: 
 
 def _anchors_and_candidates(
     columns: list[Tensor], labels: Tensor | None, gather_across_devices: bool
-) -> tuple[Tensor, Tensor, Tensor, Tensor, int, int]:
-    """Split embedded columns into local anchors and (gathered) candidates, with their groups."""
+) -> tuple[Tensor, Tensor, Tensor, Tensor, Tensor, Tensor, int, int]:
+    """Split embedded columns into local anchors and (gathered) candidates, with their groups,
+    plus the anchors of every process and their groups (the symmetric loss's candidates)."""
     if len(columns) < 2:
         raise ValueError(f"expected anchor and positive columns (and optional negatives), got {len(columns)}")
     anchors, docs = columns[0], list(columns[1:])
     groups = _column_groups(labels, len(docs), anchors.size(0)).to(anchors.device)
     doc_groups = list(groups.unbind(1))
+    all_anchors, all_anchor_groups = anchors, groups[:, 0]
     rank, world_size = 0, 1
     if gather_across_devices and dist.is_available() and dist.is_initialized() and dist.get_world_size() > 1:
         # Gradients flow back to each process's own candidates (the all_gather backward sums them
@@ -118,7 +149,18 @@ def _anchors_and_candidates(
         rank, world_size = dist.get_rank(), dist.get_world_size()
         docs = [all_gather_with_grad(doc) for doc in docs]
         doc_groups = [all_gather(g.contiguous()) for g in doc_groups]
-    return anchors, torch.cat(docs), groups[:, 0], torch.cat(doc_groups), rank, world_size
+        all_anchors, all_anchor_groups = all_gather_with_grad(anchors), doc_groups[0]
+    return anchors, torch.cat(docs), groups[:, 0], torch.cat(doc_groups), all_anchors, all_anchor_groups, rank, world_size
+
+
+def _loss(anchors, candidates, anchor_groups, candidate_groups, all_anchors, all_anchor_groups, rank, world_size,
+          *, scale, symmetric, similarity_fct, rows=slice(None)) -> Tensor:
+    if symmetric:
+        return symmetric_group_masked_infonce(anchors, candidates, anchor_groups, candidate_groups, all_anchors,
+                                              all_anchor_groups, scale, rank, world_size, rows=rows,
+                                              similarity_fct=similarity_fct)
+    return group_masked_infonce(anchors, candidates, anchor_groups, candidate_groups, scale, rank, world_size,
+                                rows=rows, similarity_fct=similarity_fct)
 
 
 class GroupMaskedMNRL(MultipleNegativesRankingLoss):
@@ -126,8 +168,10 @@ class GroupMaskedMNRL(MultipleNegativesRankingLoss):
     in-batch negatives exclude every candidate of the anchor's own group.
 
     Inputs: (anchor, positive) or (anchor, positive, negative) text columns and ``labels`` from
-    :func:`to_loss_dataset`. Only the standard anchor -> candidates direction is computed (ST's
-    default ``directions=("query_to_doc",)``, ``partition_mode="joint"``, no hardness weighting).
+    :func:`to_loss_dataset`. By default only the anchor -> candidates direction is computed (ST's
+    default ``directions=("query_to_doc",)``, ``partition_mode="joint"``, no hardness weighting);
+    ``symmetric=True`` adds positive -> anchors and averages the two, as ST's
+    ``MultipleNegativesSymmetricRankingLoss``.
 
     Args:
         model: the SentenceTransformer being trained.
@@ -135,6 +179,7 @@ class GroupMaskedMNRL(MultipleNegativesRankingLoss):
         similarity_fct: similarity between embeddings, cosine by default.
         gather_across_devices: with several processes, use the candidates (and their groups) of the
             whole global batch as negatives, not only the local ones.
+        symmetric: average both directions (:func:`symmetric_group_masked_infonce`).
     """
 
     def __init__(
@@ -143,17 +188,14 @@ class GroupMaskedMNRL(MultipleNegativesRankingLoss):
         scale: float = 20.0,
         similarity_fct: Callable[[Tensor, Tensor], Tensor] = cos_sim,
         gather_across_devices: bool = False,
+        symmetric: bool = False,
     ) -> None:
         super().__init__(model, scale=scale, similarity_fct=similarity_fct, gather_across_devices=gather_across_devices)
+        self.symmetric = symmetric
 
     def compute_loss_from_embeddings(self, embeddings: list[Tensor], labels: Tensor | None) -> Tensor:
-        anchors, candidates, anchor_groups, candidate_groups, rank, world_size = _anchors_and_candidates(
-            embeddings, labels, self.gather_across_devices
-        )
-        return group_masked_infonce(
-            anchors, candidates, anchor_groups, candidate_groups, self.scale, rank, world_size,
-            similarity_fct=self.similarity_fct,
-        )
+        return _loss(*_anchors_and_candidates(embeddings, labels, self.gather_across_devices), scale=self.scale,
+                     symmetric=self.symmetric, similarity_fct=self.similarity_fct)
 
 
 class CachedGroupMaskedMNRL(CachedMultipleNegativesRankingLoss):
@@ -182,7 +224,9 @@ class CachedGroupMaskedMNRL(CachedMultipleNegativesRankingLoss):
         mini_batch_num_tokens: int | None = None,
         gather_across_devices: bool = False,
         show_progress_bar: bool = False,
+        symmetric: bool = False,
     ) -> None:
+        self.symmetric = symmetric
         super().__init__(
             model,
             scale=scale,
@@ -196,26 +240,29 @@ class CachedGroupMaskedMNRL(CachedMultipleNegativesRankingLoss):
     def calculate_loss(
         self, reps: list[list[Tensor]], labels: Tensor | None = None, *, with_backward: bool = False
     ) -> Tensor:
-        anchors, candidates, anchor_groups, candidate_groups, rank, world_size = _anchors_and_candidates(
-            [torch.cat(r) for r in reps], labels, self.gather_across_devices
-        )
+        anchors, candidates, anchor_groups, candidate_groups, all_anchors, all_anchor_groups, rank, world_size = (
+            _anchors_and_candidates([torch.cat(r) for r in reps], labels, self.gather_across_devices))
         # With backward: the chunks back-propagate into a detached copy of the candidates, whose
         # summed gradient then crosses the cat/all_gather once (one collective, not one per chunk).
-        chunk_candidates = candidates.detach().requires_grad_() if with_backward else candidates
+        # The symmetric loss's anchor candidates are handled the same way.
+        leaves = [candidates, all_anchors] if self.symmetric and all_anchors is not anchors else [candidates]
+        detached = [t.detach().requires_grad_() for t in leaves] if with_backward else leaves
+        chunk_candidates = detached[0]
+        # local anchors are the queries (and, without several processes, also the symmetric candidates)
+        chunk_all_anchors = detached[1] if len(detached) > 1 else anchors
         b = anchors.size(0)
         total = anchors.new_zeros(())
         for begin in range(0, b, self.mini_batch_size):
             rows = slice(begin, min(begin + self.mini_batch_size, b))
-            chunk = group_masked_infonce(
-                anchors, chunk_candidates, anchor_groups, candidate_groups, self.scale, rank, world_size,
-                rows=rows, similarity_fct=self.similarity_fct,
-            ) * ((rows.stop - rows.start) / b)
+            chunk = _loss(anchors, chunk_candidates, anchor_groups, candidate_groups, chunk_all_anchors,
+                          all_anchor_groups, rank, world_size, scale=self.scale, symmetric=self.symmetric,
+                          similarity_fct=self.similarity_fct, rows=rows) * ((rows.stop - rows.start) / b)
             if with_backward:
                 chunk.backward()
                 chunk = chunk.detach()
             total = total + chunk
         if with_backward:
-            candidates.backward(chunk_candidates.grad)
+            torch.autograd.backward(leaves, [d.grad for d in detached])
         return total
 
 

@@ -146,13 +146,11 @@ def build_loss(model, cfg: RunConfig, world_size: int):
     from .loss import CachedGroupMaskedMNRL, GroupMaskedMNRL
 
     t = cfg.train
-    gather = world_size > 1
-    if t.loss == "cached":
+    gather, symmetric = world_size > 1, t.loss.endswith("symmetric")
+    if t.loss.startswith("cached"):
         return CachedGroupMaskedMNRL(model, scale=t.scale, mini_batch_size=t.mini_batch_size,
-                                     gather_across_devices=gather)
-    if t.loss == "plain":
-        return GroupMaskedMNRL(model, scale=t.scale, gather_across_devices=gather)
-    raise InputError(f"train.loss must be 'cached' or 'plain', got {t.loss!r}")
+                                     gather_across_devices=gather, symmetric=symmetric)
+    return GroupMaskedMNRL(model, scale=t.scale, gather_across_devices=gather, symmetric=symmetric)
 
 
 def load_split(pairs_dir: Path, split: str, hard_negatives: bool):

@@ -50,6 +50,9 @@ def main(model_dir: str, batch_json: str, out_dir: str) -> None:
     for name, make_loss in (
         ("plain", lambda m: GroupMaskedMNRL(m, gather_across_devices=True)),
         ("cached", lambda m: CachedGroupMaskedMNRL(m, mini_batch_size=3, gather_across_devices=True)),
+        ("plain_symmetric", lambda m: GroupMaskedMNRL(m, gather_across_devices=True, symmetric=True)),
+        ("cached_symmetric",
+         lambda m: CachedGroupMaskedMNRL(m, mini_batch_size=3, gather_across_devices=True, symmetric=True)),
     ):
         model = load_tiny_model(model_dir)
         loss_fn = make_loss(model)

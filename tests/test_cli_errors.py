@@ -225,7 +225,7 @@ def _cfg_cases(cmd: str, argv: Callable[[Bad, list[str]], list[str]], prog: str 
                                           "--set", "train.batch_size.x=1"], "batch_size is not a section"),
         c("set-impossible-value", lambda b: ["--set", "pairs.val_fraction=1.5"],
           "pairs.val_fraction: must be in [0, 1), got 1.5"),
-        c("set-unknown-loss", lambda b: ["--set", "train.loss=fancy"], "train.loss: must be 'cached' or 'plain', got 'fancy'"),
+        c("set-unknown-loss", lambda b: ["--set", "train.loss=fancy"], "train.loss: must be one of 'cached', 'plain', 'cached_symmetric', 'symmetric', got 'fancy'"),
     ]
 
 

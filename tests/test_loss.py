@@ -125,6 +125,23 @@ def test_masked_loss_matches_hand_reference(model, negatives):
         assert loss(features, labels).item() == pytest.approx(expected, abs=1e-5)
 
 
+@pytest.mark.parametrize("negatives", [False, True])
+def test_symmetric_loss_matches_hand_reference(model, negatives):
+    """Symmetric: the mean of anchor -> candidates and positive -> anchors, both by hand."""
+    batch = _columns(_batch(), negatives)
+    embeddings, labels = _embed(model, batch)
+    anchors, candidates, anchor_groups, candidate_groups = _reference_inputs(embeddings, labels)
+    b = len(anchor_groups)
+    forward = reference_loss(anchors, candidates, anchor_groups, candidate_groups)
+    backward = reference_loss(candidates[:b], anchors, anchor_groups, anchor_groups)
+    expected = (forward + backward) / 2
+    if negatives:  # the hard negatives enter only the first direction, so the two differ
+        assert backward != pytest.approx(forward, abs=1e-3)
+
+    loss = GroupMaskedMNRL(model, symmetric=True)
+    assert loss.compute_loss_from_embeddings(embeddings, labels).item() == pytest.approx(expected, abs=1e-5)
+
+
 def test_masking_details_against_reference():
     """Random embeddings: the negative equal to other anchors' group, the own-group negative, -1."""
     torch.manual_seed(1)
@@ -209,12 +226,13 @@ def _loss_and_grads(model, loss_fn, batch):
     return loss.detach(), {k: p.grad.clone() for k, p in model.named_parameters()}
 
 
+@pytest.mark.parametrize("symmetric", [False, True])
 @pytest.mark.parametrize("negatives", [False, True])
-def test_cached_equals_plain(model_dir, negatives):
+def test_cached_equals_plain(model_dir, negatives, symmetric):
     batch = _columns(_batch(), negatives)
     plain_model, cached_model = load_tiny_model(model_dir), load_tiny_model(model_dir)
-    plain_loss, plain_grads = _loss_and_grads(plain_model, GroupMaskedMNRL(plain_model), batch)
-    cached = CachedGroupMaskedMNRL(cached_model, mini_batch_size=3)  # 3 + 3 + 2: uneven chunks
+    plain_loss, plain_grads = _loss_and_grads(plain_model, GroupMaskedMNRL(plain_model, symmetric=symmetric), batch)
+    cached = CachedGroupMaskedMNRL(cached_model, mini_batch_size=3, symmetric=symmetric)  # 3 + 3 + 2: uneven chunks
     cached_loss, cached_grads = _loss_and_grads(cached_model, cached, batch)
 
     assert torch.allclose(cached_loss, plain_loss, atol=1e-5)
@@ -245,18 +263,21 @@ def test_two_processes_see_the_global_batch(model_dir, tmp_path):
 
     model = load_tiny_model(model_dir)
     global_loss, global_grads = _loss_and_grads(model, GroupMaskedMNRL(model), batch)
+    sym_loss, sym_grads = _loss_and_grads(model, GroupMaskedMNRL(model, symmetric=True), batch)
     local_only = {k: v[:4] for k, v in batch.items()}  # rank 0's half without gathering
     with torch.no_grad():
         features, labels = features_and_labels(model, local_only)
         local_only_loss = GroupMaskedMNRL(model)(features, labels).item()
 
-    for kind in ("plain", "cached"):
+    expected = {"plain": (global_loss, global_grads), "cached": (global_loss, global_grads),
+                "plain_symmetric": (sym_loss, sym_grads), "cached_symmetric": (sym_loss, sym_grads)}
+    for kind, (want_loss, want_grads) in expected.items():
         losses = [r[kind]["loss"] for r in ranks]
-        assert sum(losses) / 2 == pytest.approx(global_loss.item(), abs=1e-5), kind
+        assert sum(losses) / 2 == pytest.approx(want_loss.item(), abs=1e-5), kind
         assert losses[0] != pytest.approx(local_only_loss, abs=1e-4), kind  # the negatives came from both ranks
         for r in ranks:  # DDP averages the per-rank gradients into the global-batch gradient
-            assert set(r[kind]["grads"]) == set(global_grads)
-            for name, grad in global_grads.items():
+            assert set(r[kind]["grads"]) == set(want_grads)
+            for name, grad in want_grads.items():
                 assert torch.allclose(r[kind]["grads"][name], grad, atol=1e-5), (kind, r["rank"], name)
 
 
