@@ -26,11 +26,22 @@ def bundled_osm_files() -> list[Path]:
 
 
 def expand_inputs(inputs: list[str | os.PathLike]) -> list[Path]:
-    """Replace the word ``bundled`` by the bundled extracts; keep every other path as given."""
+    """Replace the word ``bundled`` by the bundled extracts and ``bundled:NAME`` by the one named
+    ``NAME.osm.pbf`` (``bundled:helsinki``); keep every other path as given."""
     out: list[Path] = []
     for item in inputs:
-        if str(item) == BUNDLED:
+        text = str(item)
+        if text == BUNDLED:
             out.extend(bundled_osm_files())
+        elif text.startswith(BUNDLED + ":"):
+            name = text[len(BUNDLED) + 1:]
+            found = [p for p in bundled_osm_files() if p.name in (name, f"{name}.osm.pbf")]
+            if not found:
+                from .errors import InputError
+
+                known = ", ".join(f"{BUNDLED}:{p.name.removesuffix('.osm.pbf')}" for p in bundled_osm_files())
+                raise InputError(f"no bundled extract {text!r} (bundled: {known})")
+            out.extend(found)
         else:
             out.append(Path(item))
     return out

@@ -18,6 +18,7 @@ import bisect
 import hashlib
 import json
 import random
+import re
 from collections import defaultdict
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -29,6 +30,20 @@ from .relevance import KeyMatcher
 from .tags import Tagset, serialize
 
 SPLITS = ("train", "validation")
+
+# Keys an HD map reads most (road class, lanes and their directions, speed, turn lanes, surface,
+# junctions, access, structures, cycle and foot infrastructure, width) and the keys that say what a
+# point of interest is: the one-edit hard negatives edit these ``focus_keys_weight`` times as often.
+FOCUS_KEYS = frozenset({
+    "highway", "lanes", "lanes:forward", "lanes:backward", "lanes:both_ways", "oneway", "maxspeed",
+    "maxspeed:forward", "maxspeed:backward", "turn:lanes", "turn:lanes:forward", "turn:lanes:backward",
+    "surface", "junction", "access", "motor_vehicle", "bicycle", "foot", "bridge", "tunnel", "layer",
+    "cycleway", "cycleway:left", "cycleway:right", "cycleway:both", "sidewalk", "sidewalk:left",
+    "sidewalk:right", "sidewalk:both", "width", "lit", "smoothness", "crossing", "railway", "service",
+    "amenity", "shop", "cuisine", "vending", "tourism", "leisure", "building", "landuse", "natural",
+    "office", "craft", "healthcare", "sport", "barrier", "power", "man_made", "public_transport",
+})
+_NUMBER = re.compile(r"^(-?\d+(?:\.\d+)?)(\s*(?:mph|km/h|knots|m|ft|t|%))?$")
 
 
 def _split_of(canonical_text: str, val_fraction: float, seed: int) -> str:
@@ -95,8 +110,8 @@ class PairSampler:
     """Draws pairs (and one-edit hard negatives) for the groups of one split."""
 
     def __init__(self, groups: list[Group], matcher: KeyMatcher, cfg: PairsConfig,
-                 known_groups: dict[tuple, int], forbidden_groups: set[int]):
-        self.groups, self.matcher, self.cfg = groups, matcher, cfg
+                 known_groups: dict[tuple, int], forbidden_groups: set[int], generator=None):
+        self.groups, self.matcher, self.cfg, self.generator = groups, matcher, cfg, generator
         self.known_groups, self.forbidden = known_groups, forbidden_groups
         self.rng = random.Random(f"{cfg.seed}:{groups[0].split if groups else ''}")
         # donors of irrelevant tags, and the values seen with every meaningful key, in this split
@@ -116,14 +131,27 @@ class PairSampler:
     # -- positives -----------------------------------------------------------------------------
     def vary_irrelevant(self, ts: Tagset) -> Tagset:
         """The same tagset with only irrelevant tags changed: each dropped with probability
-        ``drop_irrelevant``, then 1..``transplant_max`` tags from another real tagset's irrelevant
-        tags added (replacing the value where the key exists)."""
+        ``drop_irrelevant``, then new ones added (replacing the value where the key exists):
+        with probability ``generated_irrelevant`` a bundle from the irrelevant-tag generator,
+        otherwise 1..``transplant_max`` tags of another real tagset's irrelevant tags."""
         rng, cfg = self.rng, self.cfg
         tags = {k: v for k, v in ts.pairs if not (self.matcher.is_irrelevant(k) and rng.random() < cfg.drop_irrelevant)}
-        if self.donors and cfg.transplant_max > 0:
+        if self.generator is not None and rng.random() < cfg.generated_irrelevant:
+            tags.update(self.generator.sample(rng, ts))
+        elif self.donors and cfg.transplant_max > 0:
             donor = self.donors[rng.randrange(len(self.donors))]
             for k, v in rng.sample(donor, min(len(donor), rng.randint(1, cfg.transplant_max))):
                 tags[k] = v
+        return Tagset(list(tags.items()))
+
+    def dress_anchor(self, ts: Tagset) -> Tagset:
+        """With probability ``anchor_irrelevant``, the anchor with generated irrelevant tags added
+        (existing ones kept), so that both sides of a pair carry irrelevant tags."""
+        if self.generator is None or self.rng.random() >= self.cfg.anchor_irrelevant:
+            return ts
+        tags = dict(ts.pairs)
+        for k, v in self.generator.sample(self.rng, ts):
+            tags.setdefault(k, v)
         return Tagset(list(tags.items()))
 
     def positive_pair(self, g: Group) -> tuple[Tagset, Tagset]:
@@ -132,8 +160,8 @@ class PairSampler:
             a, p = rng.sample(g.members, 2)
             if rng.random() < self.cfg.augment_multi_member:
                 p = self.vary_irrelevant(p)
-            return a, p
-        a = g.members[0]
+            return self.dress_anchor(a), p
+        a = self.dress_anchor(g.members[0])
         for _ in range(4):  # a variant identical to the anchor teaches nothing
             p = self.vary_irrelevant(a)
             if p != a:
@@ -142,19 +170,26 @@ class PairSampler:
 
     # -- hard negatives ------------------------------------------------------------------------
     def one_edit(self, anchor: Tagset) -> Tagset | None:
-        """The anchor with one meaningful tag edited: its value changed to another seen with
-        that key (most often), or the tag removed, or a meaningful tag of another tagset added."""
+        """The anchor with one meaningful tag edited: its value changed (most often; a number to a
+        neighbouring number with probability ``numeric_neighbours``, else to another value seen
+        with that key), or the tag removed, or a meaningful tag of another tagset added. Keys in
+        :data:`FOCUS_KEYS` are picked ``focus_keys_weight`` times as often as other keys."""
         rng = self.rng
         relevant = [k for k, _ in anchor.pairs if self.matcher.is_relevant(k)]
+        weights = [self.cfg.focus_keys_weight if k in FOCUS_KEYS else 1.0 for k in relevant]
         r = rng.random()
         if r < 0.6:
             for _ in range(4):
-                k = rng.choice(relevant)
-                v = self.values[k].draw(rng, exclude=anchor[k]) if k in self.values else None
+                [k] = rng.choices(relevant, weights)
+                v = None
+                if rng.random() < self.cfg.numeric_neighbours:
+                    v = neighbour_number(anchor[k], rng)
+                if v is None and k in self.values:
+                    v = self.values[k].draw(rng, exclude=anchor[k])
                 if v is not None:
                     return Tagset([(kk, v if kk == k else vv) for kk, vv in anchor.pairs])
         if r < 0.8 and len(relevant) >= 2:
-            k = rng.choice(relevant)
+            [k] = rng.choices(relevant, weights)
             return Tagset([(kk, vv) for kk, vv in anchor.pairs if kk != k])
         for _ in range(8):
             k, v = self.relevant_tags[rng.randrange(len(self.relevant_tags))]
@@ -192,6 +227,29 @@ class PairSampler:
         return cols
 
 
+def neighbour_number(value: str, rng: random.Random) -> str | None:
+    """A neighbouring number in the same format and unit: ``2`` -> ``1``/``3``, ``50`` -> ``40``/
+    ``60`` (speeds move by 10, or 5 in mph), ``3.5`` -> ``3.0``/``4.0``, ``30 mph`` -> ``25 mph``/
+    ``35 mph``; None for a value that is not a number (``yes``, ``2;3``)."""
+    m = _NUMBER.match(value)
+    if m is None:
+        return None
+    number, unit = m.group(1), m.group(2) or ""
+    if "." in number:
+        x = float(number)
+        step = 0.5 if abs(x) < 10 else 1.0
+        out = x + rng.choice((-step, step))
+        if out <= 0 < x:
+            out = x + step
+        return f"{out:.{len(number.split('.')[1])}f}{unit}"
+    n = int(number)
+    step = 5 if "mph" in unit else (10 if n >= 20 and n % 10 == 0 else 1)
+    out = n + rng.choice((-step, step))
+    if out <= 0 < n:   # 1 lane has one neighbour; never 0 or below for a positive quantity
+        out = n + step
+    return f"{out}{unit}"
+
+
 def _write_parquet(table, path: Path) -> None:
     import pyarrow.parquet as pq
 
@@ -199,14 +257,20 @@ def _write_parquet(table, path: Path) -> None:
 
 
 def build_pairs(tagsets_path: str | Path, out_dir: str | Path, cfg: PairsConfig | None = None,
-                matcher: KeyMatcher | None = None, *, progress: bool = False) -> dict:
-    """Read an extract, group, sample pairs, split by group, write the pair dataset folder."""
+                matcher: KeyMatcher | None = None, *, generator=None, progress: bool = False) -> dict:
+    """Read an extract (or a corpus), group, sample pairs, split by group, write the pair dataset
+    folder. ``generator`` (an :class:`~tagbert.irrelevant_tags.IrrelevantTagGenerator`) is used
+    for ``generated_irrelevant`` / ``anchor_irrelevant``; the default generator uses every family."""
     import pyarrow as pa
 
     from .extract import iter_tagsets, read_tagsets
 
     cfg = cfg or PairsConfig()
     matcher = matcher or KeyMatcher.default()
+    if generator is None and (cfg.generated_irrelevant or cfg.anchor_irrelevant):
+        from .irrelevant_tags import IrrelevantTagGenerator
+
+        generator = IrrelevantTagGenerator(matcher)
     if cfg.pairs_per_group < 1:
         raise InputError(f"pairs.pairs_per_group must be at least 1, got {cfg.pairs_per_group}")
     if not 0.0 <= cfg.val_fraction < 1.0:
@@ -222,7 +286,7 @@ def build_pairs(tagsets_path: str | Path, out_dir: str | Path, cfg: PairsConfig 
     tables = {}
     for split in SPLITS:
         other = {g.group_id for s in SPLITS if s != split for g in by_split[s]}
-        cols = PairSampler(by_split[split], matcher, cfg, known, other).rows() if by_split[split] else {
+        cols = PairSampler(by_split[split], matcher, cfg, known, other, generator).rows() if by_split[split] else {
             "anchor": [], "positive": [], "group_id": []}
         schema = [("anchor", pa.string()), ("positive", pa.string())]
         if cfg.hard_negatives:

@@ -1,4 +1,5 @@
-"""The data half of the pipeline in one call: OSM files -> tagsets -> tokenizer -> pairs.
+"""The data half of the pipeline in one call: OSM files (+ synthetic presets) -> corpus ->
+tokenizer -> pairs.
 
 Each stage writes its file or folder under the run directory (``data.out_dir``) and the next one
 reads it, exactly as the separate CLI commands do.
@@ -23,7 +24,8 @@ class PrepareSummary:
         lines = [
             f"run directory      {self.run_dir}",
             f"tagged objects     {e['objects']:,} ({e['nodes']:,} nodes, {e['ways']:,} ways, {e['relations']:,} relations)",
-            f"unique tagsets     {e['unique_tagsets']:,}",
+            f"unique tagsets     {e['unique_tagsets']:,} ("
+            + ", ".join(f"{n:,} {s}" for s, n in e.get("sources", {}).items()) + ")",
             f"tokenizer          vocab {t['vocab_size']:,}; held-out [UNK] rate {t['unk_rate']:.4%}; "
             f"{t['mean_tokens_per_tagset']:.1f} tokens/tagset (p95 {t['p95_tokens']})",
             f"relevant groups    {p['groups']:,} ({p['multi_member_groups']:,} with 2+ members; "
@@ -41,7 +43,7 @@ def run_paths(cfg: RunConfig) -> dict[str, Path]:
 
 
 def prepare(cfg: RunConfig, *, progress: bool = True) -> PrepareSummary:
-    from .extract import extract
+    from .corpus import irrelevant_generator, write_corpus
     from .pairs import build_pairs
     from .relevance import KeyMatcher
     from .tokenizer import train_tokenizer
@@ -49,8 +51,11 @@ def prepare(cfg: RunConfig, *, progress: bool = True) -> PrepareSummary:
     paths = run_paths(cfg)
     paths["root"].mkdir(parents=True, exist_ok=True)
     save_config(cfg, paths["root"] / "prepare_config.yaml")
-    ex = extract(cfg.data.inputs, paths["tagsets"], progress=progress)
+    matcher = KeyMatcher.from_config(cfg.relevance)
+    ex = write_corpus(cfg.data, paths["tagsets"], matcher=matcher, progress=progress)
     tok = train_tokenizer(paths["tagsets"], paths["tokenizer"], cfg.tokenizer, progress=progress)
-    pairs = build_pairs(paths["tagsets"], paths["pairs"], cfg.pairs, KeyMatcher.from_config(cfg.relevance),
+    generator = irrelevant_generator(cfg.data, matcher) if (cfg.pairs.generated_irrelevant
+                                                            or cfg.pairs.anchor_irrelevant) else None
+    pairs = build_pairs(paths["tagsets"], paths["pairs"], cfg.pairs, matcher, generator=generator,
                         progress=progress)
     return PrepareSummary(paths["root"], ex, tok, pairs)

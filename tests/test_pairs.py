@@ -141,3 +141,68 @@ def test_cli_tokenizer_and_pairs(tagsets, tmp_path, capsys):
     assert "missing.parquet" in err and len(err.strip().splitlines()) == 1
     assert main(["pairs", str(tagsets), "-o", str(tmp_path / "q"), "--set", "pairs.nope=1"]) != 0
     assert "nope" in capsys.readouterr().err
+
+
+# --- hard negatives that read numbers and focus on roads -----------------------------------------
+
+
+@pytest.mark.parametrize("value, allowed", [
+    ("2", {"1", "3"}), ("1", {"2"}), ("50", {"40", "60"}), ("30 mph", {"25 mph", "35 mph"}),
+    ("3.5", {"3.0", "4.0"}), ("-1", {"-2", "0"}), ("15", {"14", "16"}), ("10%", {"9%", "11%"}),
+])
+def test_neighbour_number_moves_one_step_in_the_same_format(value, allowed):
+    import random
+
+    from tagbert.pairs import neighbour_number
+
+    seen = {neighbour_number(value, random.Random(i)) for i in range(40)}
+    assert seen == allowed
+
+
+@pytest.mark.parametrize("value", ["yes", "2;3", "none", "", "3 lanes", "1e5"])
+def test_neighbour_number_leaves_non_numbers_alone(value):
+    import random
+
+    from tagbert.pairs import neighbour_number
+
+    assert neighbour_number(value, random.Random(0)) is None
+
+
+def _one_edit_keys(cfg: PairsConfig, anchor: Tagset, n: int = 400) -> tuple[dict, list]:
+    """Which key each of ``n`` one-edit negatives of ``anchor`` changed, and the new values."""
+    from collections import Counter
+
+    from tagbert.pairs import Group, PairSampler
+
+    group = Group(0, M.relevant_subset(anchor), [anchor])
+    other_tags = parse("highway=residential;lanes=1;surface=gravel;colour=blue;fee=yes")
+    other = Group(1, other_tags, [other_tags])
+    sampler = PairSampler([group, other], M, cfg, {}, set())
+    keys, values = Counter(), []
+    for _ in range(n):
+        neg = sampler.one_edit(anchor)
+        if neg is None:  # no tag to add that the anchor lacks
+            continue
+        changed = [k for k in anchor if neg.get(k) != anchor[k]]  # value changed or tag removed
+        for k in changed:
+            keys[k] += 1
+            if k in neg:
+                values.append((k, neg[k]))
+    return keys, values
+
+
+def test_focus_keys_are_edited_more_often():
+    anchor = parse("highway=primary;lanes=2;colour=red;fee=no")
+    plain, _ = _one_edit_keys(PairsConfig(focus_keys_weight=1.0), anchor)
+    focused, _ = _one_edit_keys(PairsConfig(focus_keys_weight=8.0), anchor)
+    share = lambda c: (c["highway"] + c["lanes"]) / max(1, sum(c.values()))  # noqa: E731
+    assert share(focused) > share(plain) + 0.2
+
+
+def test_numeric_neighbours_edit_lanes_by_one():
+    anchor = parse("highway=primary;lanes=2")
+    _, values = _one_edit_keys(PairsConfig(numeric_neighbours=1.0, focus_keys_weight=1.0), anchor)
+    lanes = [v for k, v in values if k == "lanes"]
+    assert lanes and set(lanes) <= {"1", "3"}
+    _, values = _one_edit_keys(PairsConfig(numeric_neighbours=0.0), anchor)
+    assert {v for k, v in values if k == "lanes"} == {"1"}  # the only other value seen with lanes
