@@ -114,12 +114,18 @@ def cmd_embed(args) -> int:
 
 def cmd_probes(args) -> int:
     from .embedding import Embedder
-    from .evaluation.probes import format_probes, quick_probes
+    from .evaluation.probes import format_probes, format_probes_side_by_side, quick_probes
 
-    embedder = Embedder(args.model)
-    rows = quick_probes(lambda texts: embedder.embed(texts, warn_truncation=False))
-    print(f"cosine similarity under {embedder.path} (meaningful edits should be low, irrelevant high):")
-    print(format_probes(rows))
+    specs = args.model or [None]
+    embedders = [Embedder(m) for m in specs]  # every model loads (or fails) before any output
+    results = [quick_probes(lambda texts, e=e: e.embed(texts, warn_truncation=False)) for e in embedders]
+    if len(embedders) == 1:
+        print(f"cosine similarity under {embedders[0].path} (meaningful edits should be low, irrelevant high):")
+        print(format_probes(results[0]))
+        return 0
+    names = [str(m) if m is not None else "default" for m in specs]
+    print("cosine similarity (meaningful edits should be low, irrelevant high):")
+    print(format_probes_side_by_side(names, results))
     return 0
 
 
@@ -203,17 +209,19 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--format", default=None, choices=["json", "jsonl", "npy", "parquet"],
                    help="json: one array per line (default); jsonl: with the tagset; npy: float32 array "
                         "file; parquet: an embedding store (default when --output ends in .parquet)")
-    p.add_argument("--model", default=None, help="model folder (default: $TAGBERT_MODEL or runs/quickstart/model)")
+    p.add_argument("--model", default=None, help="tagbert-base, a model folder or a run folder (default: $TAGBERT_MODEL or tagbert-base)")
     p.add_argument("--batch-size", type=int, default=256)
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_embed)
 
     p = sub.add_parser("probes", help="cosine similarities on a fixed panel of small tag edits")
-    p.add_argument("--model", default=None, help="model folder (default: $TAGBERT_MODEL or runs/quickstart/model)")
+    p.add_argument("--model", action="append", default=None,
+                   help="tagbert-base, a model folder or a run folder (default: $TAGBERT_MODEL or tagbert-base); "
+                        "repeat to compare models side by side")
     p.set_defaults(func=cmd_probes)
 
     p = sub.add_parser("export", help="export the encoder (ONNX, dynamic batch and sequence axes)")
-    p.add_argument("model", help="model folder")
+    p.add_argument("model", help="tagbert-base or a model folder")
     p.add_argument("--onnx", action="store_true", help="write an ONNX graph: input_ids, attention_mask -> embedding")
     p.add_argument("-o", "--output", required=True, help="output .onnx file")
     p.set_defaults(func=cmd_export)
@@ -235,7 +243,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("neighbors", help="the nearest real tagsets to a tagset, with cosine")
     p.add_argument("tagset", help='a tagset, e.g. "highway=primary;lanes=2"')
     p.add_argument("--k", type=int, default=10)
-    p.add_argument("--model", default=None, help="model folder or baseline (default: $TAGBERT_MODEL or runs/quickstart/model)")
+    p.add_argument("--model", default=None, help="tagbert-base, a model folder or a baseline (default: $TAGBERT_MODEL or tagbert-base)")
     p.add_argument("--corpus", default=None, help="tagsets Parquet (default: the bundled extracts, read on the fly)")
     p.set_defaults(func=cmd_neighbors)
 

@@ -14,12 +14,11 @@ import numpy as np
 from .errors import InputError, TagParseError
 from .tags import Tagset, parse, parse_json, serialize
 
-DEFAULT_MODEL = Path("runs/quickstart/model")
-
-
 def default_model_path() -> Path:
-    """``$TAGBERT_MODEL``, else the model the README's main job writes."""
-    return Path(os.environ.get("TAGBERT_MODEL", DEFAULT_MODEL))
+    """``$TAGBERT_MODEL``, else the shipped tagbert-base."""
+    from .pretrained import resolve_model
+
+    return resolve_model(None)
 
 
 def parse_line(line: str, where: str) -> Tagset:
@@ -56,11 +55,13 @@ class Embedder:
     def __init__(self, model_path: str | Path | None = None, device: str | None = None, model=None):
         from .model import load_model
 
-        self.path = Path(model_path) if model_path is not None else default_model_path()
+        from .pretrained import resolve_model
+
+        self.path = resolve_model(model_path) if model is None else Path(model_path or "<in memory>")
         if model is None:
             if not self.path.exists():
-                raise InputError(f"no model at {self.path}: train one with ./scripts/quickstart.sh "
-                                 f"(or pass --model PATH / set TAGBERT_MODEL)")
+                raise InputError(f"no model at {self.path}: use --model tagbert-base, train one with "
+                                 f"./scripts/quickstart.sh, or pass --model PATH / set TAGBERT_MODEL")
             import transformers
 
             transformers.logging.set_verbosity_error()

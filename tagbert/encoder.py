@@ -1,6 +1,6 @@
 """``TagEncoder``: the pretrained tag BERT as a ``torch.nn.Module`` inside an HD-map model.
 
-    encoder = TagEncoder.from_pretrained("runs/quickstart/model", freeze=True)
+    encoder = TagEncoder.from_pretrained("tagbert-base", freeze=True)  # or a model folder
     vecs = encoder(["highway=primary;lanes=2", {"oneway": "yes"}])          # (2, 144)
     batch = encoder.tokenize(tagsets)            # in data-loader workers (CPU tensors)
     vecs = encoder(batch["input_ids"], batch["attention_mask"])             # on the module's device
@@ -32,7 +32,8 @@ class TagEncoder(nn.Module):
             self.freeze()
 
     @classmethod
-    def from_pretrained(cls, path: str | Path, *, freeze: bool = True, device: str | torch.device | None = None):
+    def from_pretrained(cls, path: str | Path = "tagbert-base", *, freeze: bool = True,
+                        device: str | torch.device | None = None):
         from .model import load_model
 
         import transformers

@@ -156,11 +156,14 @@ def _pickles(folder: Path) -> list[Path]:
 def check_model_folder(path: str | Path) -> Path:
     """A clear error for folders that are not safe, complete tagbert/sentence-transformers models:
     weights must be safetensors (a pickle checkpoint is never read), no config may ask for code
-    from the folder, and no module may live outside it."""
-    p = Path(path)
+    from the folder, and no module may live outside it. ``path`` may also be a shipped model's
+    name (``tagbert-base``) or a run folder (see :func:`tagbert.pretrained.resolve_model`)."""
+    from .pretrained import resolve_model
+
+    p = resolve_model(path)
     if not p.exists():
-        raise InputError(f"model folder not found: {p}; train one with ./scripts/quickstart.sh "
-                         f"or pass --model PATH")
+        raise InputError(f"model folder not found: {p}; use --model tagbert-base, train one with "
+                         f"./scripts/quickstart.sh, or pass --model PATH")
     if not p.is_dir():
         raise InputError(f"{p}: a model must be a folder, not a file")
     try:

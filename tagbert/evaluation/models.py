@@ -45,8 +45,17 @@ class BagOfTags:
 
     @classmethod
     def from_tagsets(cls, tagsets: Iterable[Tagset], *, relevant_only: bool = False,
-                     matcher: KeyMatcher | None = None) -> "BagOfTags":
+                     matcher: KeyMatcher | None = None, common: Iterable[Tagset] = ()) -> "BagOfTags":
+        """Every tag of ``tagsets``, plus the tags of ``common`` that occur in at least two of its
+        tagsets. ``common`` takes a synthetic corpus: its generated names, phone numbers and IDs
+        are unique by design (200k tags that no other text shares), and a dense vector per text
+        over all of them would not fit in memory."""
         vocab = {kv for ts in tagsets for kv in ts.pairs}
+        seen: dict[tuple[str, str], int] = {}
+        for ts in common:
+            for kv in ts.pairs:
+                seen[kv] = seen.get(kv, 0) + 1
+        vocab |= {kv for kv, n in seen.items() if n >= 2}
         return cls(vocab, (matcher or KeyMatcher.default()) if relevant_only else None)
 
     @property
@@ -127,9 +136,11 @@ def _display_name(folder: Path, taken: set[str]) -> str:
 
 
 def resolve_models(specs: list[str], *, vocabulary_tagsets: list[Tagset] | None = None,
-                   run_dir: Path | None = None, seed: int = 0, progress: bool = False) -> list[EvalModel]:
+                   common_tagsets: list[Tagset] | None = None, run_dir: Path | None = None, seed: int = 0,
+                   progress: bool = False) -> list[EvalModel]:
     """Turn model specs (folders or baseline names) into EvalModels; errors are one-line InputErrors."""
     from ..model import check_model_folder, load_model
+    from ..pretrained import SHIPPED, resolve_model
 
     if not specs:
         raise InputError("give at least one model (a model folder or one of: " + ", ".join(BASELINES) + ")")
@@ -138,8 +149,9 @@ def resolve_models(specs: list[str], *, vocabulary_tagsets: list[Tagset] | None 
         if s in BASELINES:
             continue
         p = Path(s)
-        if not p.exists() and "/" not in s and "\\" not in s and not s.startswith("."):
-            raise InputError(f"unknown model {s!r}: not a folder and not a baseline ({', '.join(BASELINES)})")
+        if s not in SHIPPED and not p.exists() and "/" not in s and "\\" not in s and not s.startswith("."):
+            raise InputError(f"unknown model {s!r}: not a folder, not a shipped model ({', '.join(SHIPPED)}) "
+                             f"and not a baseline ({', '.join(BASELINES)})")
         folders.append(check_model_folder(p))
     first = folders[0] if folders else None
     out: list[EvalModel] = []
@@ -150,13 +162,15 @@ def resolve_models(specs: list[str], *, vocabulary_tagsets: list[Tagset] | None 
         elif s in ("bag-of-tags", "bag-of-relevant-tags"):
             if vocabulary_tagsets is None:
                 raise InputError(f"baseline {s!r} needs the run's tagsets (--run)")
-            m = EvalModel(s, BagOfTags.from_tagsets(vocabulary_tagsets, relevant_only=s == "bag-of-relevant-tags"))
+            m = EvalModel(s, BagOfTags.from_tagsets(vocabulary_tagsets, relevant_only=s == "bag-of-relevant-tags",
+                                                    common=common_tagsets or ()))
         elif s == "random-tagbert":
             m = EvalModel("random-tagbert", _st_embed(random_tagbert(first, run_dir, seed), progress=progress))
         else:
             _quiet_transformers()
-            folder = Path(s)
-            m = EvalModel(_display_name(folder, taken), _st_embed(load_model(folder), progress=progress), folder)
+            folder = resolve_model(s)
+            name = s if s in SHIPPED else _display_name(folder, taken)
+            m = EvalModel(name, _st_embed(load_model(folder), progress=progress), folder)
         if m.name in taken:
             raise InputError(f"model {s!r} given twice")
         taken.add(m.name)
