@@ -70,11 +70,14 @@ def build_tokenizer_model():
     return tok
 
 
-def unique_tagsets(tagsets_path: str | Path) -> list:
-    """The non-empty unique tagsets of an extract (Tagset objects, tags in key order)."""
+def unique_tagsets_with_sources(tagsets_path: str | Path) -> tuple[list, list[str]]:
+    """The non-empty unique tagsets of an extract or corpus, and the source of each."""
+    from .corpus import read_sources
     from .extract import iter_tagsets, read_tagsets
 
-    return [ts for ts, _ in iter_tagsets(read_tagsets(tagsets_path)) if len(ts)]
+    rows = [(ts, src) for (ts, _), src in zip(iter_tagsets(read_tagsets(tagsets_path)), read_sources(tagsets_path))
+            if len(ts)]
+    return [ts for ts, _ in rows], [src for _, src in rows]
 
 
 def train_tokenizer(tagsets_path: str | Path, out_dir: str | Path, cfg: TokenizerConfig | None = None,
@@ -90,13 +93,18 @@ def train_tokenizer(tagsets_path: str | Path, out_dir: str | Path, cfg: Tokenize
     cfg = cfg or TokenizerConfig()
     if cfg.vocab_size < len(SPECIAL_TOKENS) + 50:
         raise InputError(f"tokenizer.vocab_size={cfg.vocab_size} is too small")
-    tagsets = unique_tagsets(tagsets_path)
+    tagsets, sources = unique_tagsets_with_sources(tagsets_path)
     if not tagsets:
         raise InputError(f"{tagsets_path}: no tagsets to train a tokenizer on")
     train, heldout = [], []  # (tagset, canonical text); the split hashes the canonical text
-    for ts in tagsets:
+    heldout_sources = []
+    for ts, src in zip(tagsets, sources):
         text = serialize(ts, sort=True)
-        (heldout if _heldout(text, cfg.heldout_fraction, cfg.seed) else train).append((ts, text))
+        if _heldout(text, cfg.heldout_fraction, cfg.seed):
+            heldout.append((ts, text))
+            heldout_sources.append(src)
+        else:
+            train.append((ts, text))
     if not train:
         raise InputError(f"{tagsets_path}: every tagset fell in the held-out share; lower heldout_fraction")
     # shuffled order in training text too, so sub-word statistics do not depend on key order
@@ -122,6 +130,13 @@ def train_tokenizer(tagsets_path: str | Path, out_dir: str | Path, cfg: Tokenize
     report = {"vocab_size": tok.get_vocab_size(), "train_tagsets": len(train),
               "heldout_tagsets": len(heldout), **measure(fast, heldout or [text for _, text in train])}
     report["measured_on"] = "heldout" if heldout else "train (no held-out tagsets)"
+    if len(set(heldout_sources)) > 1:  # a corpus of several sources: each measured on its own
+        by_source: dict[str, list[str]] = {}
+        for text, src in zip(heldout, heldout_sources):
+            by_source.setdefault(src, []).append(text)
+        report["per_source"] = {src: {k: v for k, v in measure(fast, texts).items()
+                                      if k in ("unk_rate", "mean_tokens_per_tagset", "p95_tokens")}
+                                for src, texts in sorted(by_source.items())}
     with atomic_path(out_dir, is_dir=True) as tmp:
         fast.save_pretrained(str(tmp))
         (tmp / "tagbert_tokenizer.json").write_text(json.dumps({"config": cfg.__dict__, "report": report}, indent=2))

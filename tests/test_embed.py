@@ -101,3 +101,12 @@ def test_long_tagset_is_truncated_with_a_warning(capsys, untrained_model):
 def test_probes_command(capsys, untrained_model):
     rc, out, _ = run(capsys, "probes", "--model", str(untrained_model))
     assert rc == 0 and "lanes=2 vs lanes=3" in out and "with vs without name" in out
+
+
+def test_probes_side_by_side(capsys, untrained_model):
+    """The quickstart's last table: its fresh model beside tagbert-base, one column each."""
+    rc, out, _ = run(capsys, "probes", "--model", str(untrained_model), "--model", "tagbert-base")
+    lines = out.strip().splitlines()
+    assert rc == 0 and "tagbert-base" in lines[1]
+    row = next(line for line in lines if "lanes=2 vs lanes=3" in line)
+    assert len([x for x in row.split() if x.startswith(("+", "-")) and x[1:2].isdigit()]) == 2

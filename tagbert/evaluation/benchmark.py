@@ -14,6 +14,9 @@ Suites (in order of importance):
 * ``neighbors``: faiss k-NN over all unique tagsets; share of neighbours in the query's relevant group,
   with its primary feature (key=value) and its primary key.
 * ``linear_probes``: logistic regression on frozen embeddings: road class, oneway, lanes, crossing.
+* ``generalisation``: the sensitivity edits per source on data training never saw (held-out presets,
+  a held-out real extract, held-out irrelevant-key families) beside the in-domain figures
+  (:mod:`tagbert.evaluation.generalisation`).
 * figures: cosine heat map on a fixed panel, 2-D PCA by primary key, training loss curve.
 """
 from __future__ import annotations
@@ -30,6 +33,7 @@ from ..io import read_jsonl, save_figure, write_text
 from ..relevance import KeyMatcher
 from ..tags import Tagset, parse, serialize
 from .edits import IRRELEVANT_EDITS, MEANINGFUL_EDITS, edit_rng
+from .generalisation import build_generalisation, generalisation_rows, generalisation_scores
 from .metrics import knn, neighbor_shares, paired_cosine, primary_feature, retrieval_metrics, unit
 from .models import CachedEmbed, EvalModel, resolve_models
 
@@ -48,25 +52,51 @@ class RunData:
     tagsets: list[Tagset]
     heldout: list[Tagset]                      # members of validation groups
     validation_pairs: list[dict] = field(default_factory=list)
+    sources: list[str] = field(default_factory=list)           # per tagset: real:<file> / synthetic:presets
+    heldout_sources: list[str] = field(default_factory=list)   # per held-out tagset
+
+
+def run_matcher(run_dir: str | Path) -> KeyMatcher:
+    """The relevance definition the run was prepared with (its prepare_config.yaml), so that a run
+    with its own ``relevance`` settings is evaluated by the meaning it was trained on."""
+    from ..config import load_config
+
+    cfg = Path(run_dir) / "prepare_config.yaml"
+    return KeyMatcher.from_config(load_config(cfg).relevance) if cfg.is_file() else KeyMatcher.default()
 
 
 def load_run(run_dir: str | Path, matcher: KeyMatcher | None = None) -> RunData:
+    from ..corpus import read_sources
     from ..extract import iter_tagsets, read_tagsets
 
     run = Path(run_dir)
-    matcher = matcher or KeyMatcher.default()
     if not run.is_dir():
         raise InputError(f"run folder not found: {run}")
     for need in ("tagsets.parquet", "pairs/groups.parquet", "pairs/validation.parquet"):
         if not (run / need).is_file():
             raise InputError(f"{run}: no {need}; run 'tagbert prepare' first")
-    tagsets = [ts for ts, _ in iter_tagsets(read_tagsets(run / "tagsets.parquet")) if len(ts)]
+    matcher = matcher or run_matcher(run)
+    rows = list(zip(iter_tagsets(read_tagsets(run / "tagsets.parquet")), read_sources(run / "tagsets.parquet")))
+    rows = [(ts, src) for (ts, _), src in rows if len(ts)]
     groups = _read_pairs_table(run / "pairs" / "groups.parquet", ["relevant", "split"], only=True)
     val = {g["relevant"] for g in groups if g["split"] == "validation"}
-    heldout = [ts for ts in tagsets if len(matcher.relevant_subset(ts))
-               and serialize(matcher.relevant_subset(ts), sort=True) in val]
+    held = [(ts, src) for ts, src in rows if len(matcher.relevant_subset(ts))
+            and serialize(matcher.relevant_subset(ts), sort=True) in val]
     pairs = _read_pairs_table(run / "pairs" / "validation.parquet", ["anchor", "positive", "group_id"])
-    return RunData(tagsets, heldout, pairs)
+    return RunData([ts for ts, _ in rows], [ts for ts, _ in held], pairs,
+                   [src for _, src in rows], [src for _, src in held])
+
+
+def real_part(data: RunData, matcher: KeyMatcher) -> RunData:
+    """The run data restricted to real OSM tagsets (sources ``real:*``): the held-out members and
+    the validation pairs of their groups. A run without synthetic data is returned as it is."""
+    if all(src.startswith("real:") for src in data.sources):
+        return data
+    tagsets = [ts for ts, src in zip(data.tagsets, data.sources) if src.startswith("real:")]
+    held = [(ts, src) for ts, src in zip(data.heldout, data.heldout_sources) if src.startswith("real:")]
+    groups = {matcher.relevant_subset(ts).canonical for ts, _ in held}
+    pairs = [row for row in data.validation_pairs if matcher.relevant_subset(parse(row["anchor"])).canonical in groups]
+    return RunData(tagsets, [ts for ts, _ in held], pairs, ["real"] * len(tagsets), [src for _, src in held])
 
 
 def _read_pairs_table(path: Path, columns: list[str], *, only: bool = False) -> list[dict]:
@@ -99,21 +129,25 @@ class EditSet:
 
 def build_edits(bases: list[Tagset], seed: int = 0, matcher: KeyMatcher | None = None) -> EditSet:
     """Apply every edit type where it applies; each base also gets one irrelevant comparator edit
-    (drawn among the irrelevant edits that apply) for the triplet accuracy."""
+    (drawn among the irrelevant edits that apply) for the triplet accuracy. An edit counts only
+    if it is what its type says under ``matcher`` (a run's own relevance definition may, say,
+    call ``surface`` irrelevant): a meaningful edit changes the relevant subset, an irrelevant
+    edit leaves it equal."""
     matcher = matcher or KeyMatcher.default()
     out = EditSet([], [], [], [])
     for ts in bases:
         text = serialize(ts)
+        relevant = matcher.relevant_subset(ts)
         irr = {}
         for name, fn in IRRELEVANT_EDITS.items():
             e = fn(ts, edit_rng(seed, text, name))
-            if e is not None and e != ts:
+            if e is not None and e != ts and matcher.relevant_subset(e) == relevant:
                 irr[name] = serialize(e)
         comp_rng = random.Random(f"{seed}:comparator:{text}")
         comparator = irr[comp_rng.choice(sorted(irr))] if irr else text
         for name, fn in MEANINGFUL_EDITS.items():
             e = fn(ts, edit_rng(seed, text, name))
-            if e is not None and e != ts:
+            if e is not None and e != ts and matcher.relevant_subset(e) != relevant:
                 out.base.append(text), out.edited.append(serialize(e)), out.kind.append(name)
                 out.comparator.append(comparator)
         for name, e in irr.items():
@@ -389,7 +423,7 @@ def plot_loss(log: Path, path: Path, title: str) -> Path | None:
 
 
 # -- the whole evaluation -------------------------------------------------------------------------
-SUITES = ("sensitivity", "retrieval", "neighbors", "linear_probes", "figures")
+SUITES = ("sensitivity", "retrieval", "neighbors", "linear_probes", "generalisation", "figures")
 
 
 def _fmt(v) -> str:
@@ -452,6 +486,12 @@ def _tables(results: dict[str, dict], models: list[str]) -> dict:
             for key, v in nb.items():
                 if key.startswith("same_"):
                     put("nearest neighbours", key, m, v, note)
+        if r.get("generalisation"):
+            note = ("one-edit sensitivity per evaluation set: in-domain = held-out groups of the run's own sources; "
+                    "held-out presets / extract / families = data and irrelevant keys training never saw "
+                    "(tagbert/evaluation/generalisation.py).")
+            for row, v in generalisation_rows(r["generalisation"]):
+                put("generalisation (per source)", row, m, v, note)
         if "linear_probes" in r:
             note = ("logistic regression on frozen unit embeddings of the run tagsets (the tag itself is in "
                     "the input: this measures linear decodability); fixed 70/30 split, seed 0.")
@@ -472,19 +512,24 @@ def run_eval(model_specs: list[str], out_dir: str | Path, run_dir: str | Path = 
     if unknown:
         raise InputError(f"unknown suite {unknown[0]!r}; choose from {', '.join(SUITES)}")
     run = Path(run_dir)
-    matcher = KeyMatcher.default()
+    matcher = run_matcher(run)
     data = load_run(run, matcher)
-    models: list[EvalModel] = resolve_models(model_specs, vocabulary_tagsets=data.tagsets, run_dir=run,
-                                             seed=seed, progress=progress)
+    real = [ts for ts, src in zip(data.tagsets, data.sources) if src.startswith("real:")]
+    synthetic = [ts for ts, src in zip(data.tagsets, data.sources) if not src.startswith("real:")]
+    models: list[EvalModel] = resolve_models(model_specs, vocabulary_tagsets=real, common_tagsets=synthetic,
+                                             run_dir=run, seed=seed, progress=progress)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     rng = random.Random(seed)
+    full, data = data, real_part(data, matcher)  # the suites below read real OSM data; per source: generalisation
     with_relevant = [t for t in data.tagsets if len(matcher.relevant_subset(t))]   # as the pairs do
     all_bases = with_relevant if len(with_relevant) <= max_bases else rng.sample(with_relevant, max_bases)
+    heldout_bases = data.heldout if len(data.heldout) <= max_bases else rng.sample(data.heldout, max_bases)
     edit_sets = {}
     if "sensitivity" in suites:
-        edit_sets = {"heldout": build_edits(data.heldout, seed, matcher), "all": build_edits(all_bases, seed, matcher)}
+        edit_sets = {"heldout": build_edits(heldout_bases, seed, matcher), "all": build_edits(all_bases, seed, matcher)}
     rset = build_retrieval(data, matcher) if "retrieval" in suites else None
+    gen = build_generalisation(run, full, matcher, seed=seed) if "generalisation" in suites else None
     panel_texts = read_panel(panel) if "figures" in suites else []
     results: dict[str, dict] = {}
     figures: list[str] = []
@@ -507,6 +552,8 @@ def run_eval(model_specs: list[str], out_dir: str | Path, run_dir: str | Path = 
             r["neighbors"] = neighbor_scores(embed, data.tagsets, k, matcher)
         elif suite == "linear_probes":
             r["linear_probes"] = linear_probe_scores(embed, data.tagsets, seed)
+        elif suite == "generalisation":
+            r["generalisation"] = generalisation_scores(embed, gen, seed, matcher)
         elif suite == "figures":
             slug = slugs[model.name]
             figures.append(str(plot_heatmap(embed, panel_texts, out / f"heatmap_{slug}.png", model.name)))

@@ -8,6 +8,7 @@ Edits are deterministic given the ``random.Random`` passed in.
 """
 from __future__ import annotations
 
+import functools
 import random
 from collections.abc import Callable
 
@@ -153,13 +154,65 @@ def edit_drop_artifacts(ts: Tagset, rng: random.Random, matcher: KeyMatcher | No
     return _drop(ts, drop)
 
 
+# Families of the irrelevant-tag generator that the world-wide edits below draw from. The
+# generalisation suite's held-out families (gnis, uk, canada) are left out on purpose: a run that
+# withholds them is measured on them there, not here.
+IMPORT_FAMILIES = ("tiger", "nhd", "us_local_imports", "nz", "japan", "europe_imports", "gns")
+
+
+@functools.lru_cache(maxsize=1)
+def _generator():
+    from ..irrelevant_tags import IrrelevantTagGenerator
+
+    return IrrelevantTagGenerator()
+
+
+def _non_latin(text: str) -> bool:
+    return any(c.isalpha() for c in text) and not any("a" <= c.lower() <= "z" for c in text)
+
+
+def edit_name_other_script(ts: Tagset, rng: random.Random) -> Tagset | None:
+    """``name`` set to a generated name in a non-Latin script (Cyrillic, Han, Hangul, Arabic ...),
+    with its ``name:xx`` variants: scripts the Finnish extracts almost never have."""
+    gen = _generator()
+    for _ in range(40):
+        tags = dict(gen.family_tags("names", rng, ts))
+        if _non_latin(tags.get("name", "")):
+            return _drop_then_add(ts, ("name",), [(k, v) for k, v in tags.items() if k.startswith("name")])
+    return None
+
+
+def edit_import_tags_added(ts: Tagset, rng: random.Random) -> Tagset | None:
+    """The tags a government-data import leaves behind (``tiger:cfcc=A41``, ``NHD:ComID``,
+    ``linz:sufi`` ...), added as a bundle."""
+    tags = _generator().family_tags(rng.choice(IMPORT_FAMILIES), rng, ts)
+    return _drop_then_add(ts, (), tags) if tags else None
+
+
+def edit_brand_added(ts: Tagset, rng: random.Random) -> Tagset | None:
+    """A point of interest gets a brand: ``brand=X;name=X;brand:wikidata=Q…``, often in another script."""
+    if not _is_poi(ts):
+        return None
+    return _drop_then_add(ts, ("name", "brand"), _generator().family_tags("brand", rng, ts))
+
+
+def _drop_then_add(ts: Tagset, drop, tags) -> Tagset:
+    out = dict(_drop(ts, drop).pairs)
+    for k, v in tags:
+        out.setdefault(k, v)
+    return Tagset(list(out.items()))
+
+
 IRRELEVANT_EDITS: dict[str, Edit] = {
     "name_changed": edit_name,
     "name_added": edit_name_added,
+    "name_other_script": edit_name_other_script,
     "address_changed": edit_address,
     "phone": edit_phone,
     "website": edit_website,
     "wikidata": edit_wikidata,
+    "brand_added": edit_brand_added,
+    "import_tags_added": edit_import_tags_added,
     "source_import_dropped": edit_drop_artifacts,
 }
 

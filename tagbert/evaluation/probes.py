@@ -16,6 +16,10 @@ QUICK_PANEL: list[tuple[str, str, str, str]] = [
     ("two different names", BASE_ROAD + ";name=Mannerheimintie", BASE_ROAD + ";name=Aleksanterinkatu", "irrelevant"),
     ("with vs without wikidata", "amenity=cafe;outdoor_seating=yes",
      "amenity=cafe;outdoor_seating=yes;wikidata=Q12345;website=https://cafe.example.fi", "irrelevant"),
+    ("with vs without tiger:* tags", BASE_ROAD,
+     BASE_ROAD + ";tiger:cfcc=A41;tiger:county=Alameda, CA;tiger:reviewed=no;tiger:name_base=Adeline", "irrelevant"),
+    ("name in another script", BASE_ROAD + ";name=Mannerheimintie",
+     BASE_ROAD + ";name=만네르헤임로;name:en=Mannerheim Road", "irrelevant"),
 ]
 
 
@@ -36,3 +40,15 @@ def quick_probes(embed) -> list[dict]:
 def format_probes(rows: list[dict]) -> str:
     w = max(len(r["probe"]) for r in rows)
     return "\n".join(f"  {r['probe']:<{w}}  cos {r['cosine']:+.3f}  ({r['kind']} edit)" for r in rows)
+
+
+def format_probes_side_by_side(names: list[str], results: list[list[dict]]) -> str:
+    """One row per probe, one cosine column per model (``results[i]`` from ``quick_probes``)."""
+    w = max(len(r["probe"]) for r in results[0])
+    cols = [max(len(n), 6) for n in names]
+    head = "  " + " " * w + "  " + "  ".join(f"{n:>{c}}" for n, c in zip(names, cols)) + "  edit"
+    lines = [head]
+    for i, row in enumerate(results[0]):
+        vals = "  ".join(f"{res[i]['cosine']:>+{c}.3f}" for res, c in zip(results, cols))
+        lines.append(f"  {row['probe']:<{w}}  {vals}  {row['kind']}")
+    return "\n".join(lines)
