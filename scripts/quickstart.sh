@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The main job, on a fresh machine or again: install (or reuse .venv), then on the bundled OSM
 # extracts extract unique tagsets, train the tokenizer, build the pair dataset, pretrain with the
-# CPU default config under Accelerate, and show what the model learned.
+# CPU default config under Accelerate, and show what the model learned beside tagbert-base.
 # The last line printed is the path of the final model folder.
 source "$(dirname "$0")/_env.sh" baselines
 CONFIG="${CONFIG:-configs/cpu.yaml}"
@@ -17,8 +17,8 @@ accelerate launch --num_processes 1 --num_machines 1 --mixed_precision no --dyna
   --num_cpu_threads_per_process "$(nproc)" tagbert/pretrain.py --config "$CONFIG" "$@" | tee "$OUT"
 MODEL="$(tail -n 1 "$OUT")"
 
-echo "[tagbert] 3/3 what it learned"
-echo "tagbert embed \"lanes=2;oneway=yes\":"
+echo "[tagbert] 3/3 what it learned, beside the shipped tagbert-base"
+echo "tagbert embed --model $MODEL \"lanes=2;oneway=yes\":"
 tagbert embed --model "$MODEL" "lanes=2;oneway=yes"
-tagbert probes --model "$MODEL"
+tagbert probes --model "$MODEL" --model tagbert-base
 echo "$MODEL"

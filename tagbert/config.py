@@ -63,6 +63,9 @@ class PairsConfig:
     """Probability that a synthesised positive gets irrelevant tags from the generator
     (tagbert/irrelevant_tags.py: every key family on the list, names in many scripts) instead of
     tags transplanted from a real tagset of the split."""
+    generated_max_tags: int = 4
+    """At most this many generated irrelevant tags per text (a random 1..n of a bundle): a
+    training step costs time per token, and a full bundle of a TIGER road is ~60 tokens."""
     anchor_irrelevant: float = 0.0
     """Probability that the anchor itself also gets generated irrelevant tags, so both sides of a
     pair differ in them (otherwise one side is often the bare tagset)."""
@@ -92,6 +95,9 @@ class DataConfig:
     synthetic_irrelevant: float = 0.5
     """Share of synthetic tagsets that also get generated irrelevant tags (names, addresses,
     import IDs), as real elements have; the tokenizer learns those keys and scripts from them."""
+    synthetic_irrelevant_max_tags: int = 6
+    """At most this many generated irrelevant tags on one synthetic tagset (see
+    ``pairs.generated_max_tags``)."""
     heldout_presets: float = 0.0
     """Share of presets never drawn for the corpus (by a hash of the preset id), so that
     ``tagbert eval`` can measure presets the model never saw."""
@@ -160,6 +166,9 @@ class TrainConfig:
     seed: int = 0
     num_workers: int = 0
     """DataLoader worker processes (0: load in the training process)."""
+    mixed_precision: str = "no"
+    """``no``, ``fp16`` (the paper's) or ``bf16``: autocast on a GPU. A CPU run always trains in
+    float32 and says so (CPU autocast is slower than float32 for a model this small)."""
 
 
 @dataclass
@@ -314,9 +323,10 @@ _RULES: dict[str, tuple] = {
     "pairs.pairs_per_group": _AT_LEAST_1, "pairs.val_fraction": _FRACTION_BELOW_1,
     "pairs.augment_multi_member": _FRACTION, "pairs.drop_irrelevant": _FRACTION, "pairs.transplant_max": _AT_LEAST_0,
     "pairs.generated_irrelevant": _FRACTION, "pairs.anchor_irrelevant": _FRACTION,
+    "pairs.generated_max_tags": _AT_LEAST_1,
     "pairs.focus_keys_weight": _POSITIVE, "pairs.numeric_neighbours": _FRACTION,
     "data.synthetic_tagsets": _AT_LEAST_0, "data.synthetic_irrelevant": _FRACTION,
-    "data.heldout_presets": _FRACTION_BELOW_1,
+    "data.heldout_presets": _FRACTION_BELOW_1, "data.synthetic_irrelevant_max_tags": _AT_LEAST_1,
     "model.hidden_size": _AT_LEAST_1, "model.num_layers": _AT_LEAST_1, "model.num_heads": _AT_LEAST_1,
     "model.intermediate_size": _AT_LEAST_1, "model.max_seq_length": (lambda v: v >= 3, "must be at least 3"),
     "model.dropout": _FRACTION_BELOW_1, "model.init_std": _POSITIVE,
@@ -326,6 +336,7 @@ _RULES: dict[str, tuple] = {
     "train.weight_decay": _AT_LEAST_0, "train.scale": _POSITIVE, "train.eval_steps": _AT_LEAST_1,
     "train.eval_pairs": _ALL_OR_AT_LEAST_1, "train.save_steps": _AT_LEAST_1, "train.save_total_limit": _AT_LEAST_1,
     "train.logging_steps": _AT_LEAST_1, "train.num_workers": _AT_LEAST_0,
+    "train.mixed_precision": (lambda v: v in ("no", "fp16", "bf16"), "must be 'no', 'fp16' or 'bf16'"),
 }
 
 

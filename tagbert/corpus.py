@@ -60,7 +60,7 @@ def synthetic_tagsets(cfg: DataConfig, matcher=None) -> Counter:
         preset_id, ts = sampler.sample(rng)
         if generator is not None and rng.random() < cfg.synthetic_irrelevant:
             tags = dict(ts.pairs)
-            for k, v in generator.sample(rng, ts):
+            for k, v in generator.sample(rng, ts, max_tags=cfg.synthetic_irrelevant_max_tags):
                 tags.setdefault(k, v)
             ts = Tagset(list(tags.items()))
         drawn[(ts, geometry[preset_id])] += 1

@@ -1649,9 +1649,13 @@ class IrrelevantTagGenerator:
         country = _country_for(family, _kind(base), rng, hint) or self._random_country(rng, hint)
         return self._keep(_BUNDLES[family](_Ctx(rng, base, country)))
 
-    def sample(self, rng: random.Random, base: Mapping[str, str] | None = None, *, max_families: int = 3) -> Tags:
+    def sample(self, rng: random.Random, base: Mapping[str, str] | None = None, *, max_families: int = 3,
+               max_tags: int | None = None) -> Tags:
         """1..``max_families`` families, chosen by frequency and plausibility for ``base``, all
-        for one element in one country, with keys deduplicated."""
+        for one element in one country, with keys deduplicated; with ``max_tags``, a random
+        1..``max_tags`` of those tags (in their order): a full TIGER bundle is ten tags and ~60
+        tokens, and a training step's cost grows with the tokens, while invariance is learnt from
+        the variety of keys over many examples."""
         if max_families < 1:
             raise ValueError(f"max_families must be at least 1, got {max_families}")
         base = base or {}
@@ -1678,4 +1682,8 @@ class IrrelevantTagGenerator:
                 country = _country_for(family, kind, rng, hint)
             picked.append(family)
         ctx = _Ctx(rng, base, country or self._random_country(rng, hint), branded="brand" in picked)
-        return self._keep([tag for family in picked for tag in _BUNDLES[family](ctx)])
+        tags = self._keep([tag for family in picked for tag in _BUNDLES[family](ctx)])
+        if max_tags is not None and len(tags) > max_tags:
+            keep = sorted(rng.sample(range(len(tags)), rng.randint(1, max_tags)))
+            tags = [tags[i] for i in keep]
+        return tags

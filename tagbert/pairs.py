@@ -137,7 +137,7 @@ class PairSampler:
         rng, cfg = self.rng, self.cfg
         tags = {k: v for k, v in ts.pairs if not (self.matcher.is_irrelevant(k) and rng.random() < cfg.drop_irrelevant)}
         if self.generator is not None and rng.random() < cfg.generated_irrelevant:
-            tags.update(self.generator.sample(rng, ts))
+            tags.update(self.generator.sample(rng, ts, max_tags=cfg.generated_max_tags))
         elif self.donors and cfg.transplant_max > 0:
             donor = self.donors[rng.randrange(len(self.donors))]
             for k, v in rng.sample(donor, min(len(donor), rng.randint(1, cfg.transplant_max))):
@@ -150,7 +150,7 @@ class PairSampler:
         if self.generator is None or self.rng.random() >= self.cfg.anchor_irrelevant:
             return ts
         tags = dict(ts.pairs)
-        for k, v in self.generator.sample(self.rng, ts):
+        for k, v in self.generator.sample(self.rng, ts, max_tags=self.cfg.generated_max_tags):
             tags.setdefault(k, v)
         return Tagset(list(tags.items()))
 

@@ -304,7 +304,12 @@ def _training_args(cls, paths, t, per_device, val_ds, progress):
 
     from .sampler import LengthSortedBatchSampler
 
+    gpu = torch.cuda.is_available()
+    if t.mixed_precision != "no" and not gpu:
+        print(f"[tagbert] note: train.mixed_precision={t.mixed_precision} applies on a GPU only; "
+              f"this CPU run trains in float32", file=sys.stderr)
     return cls(
+        fp16=gpu and t.mixed_precision == "fp16", bf16=gpu and t.mixed_precision == "bf16",
         output_dir=str(paths["checkpoints"]),
         num_train_epochs=t.epochs, max_steps=t.max_steps,
         per_device_train_batch_size=per_device, per_device_eval_batch_size=per_device,
@@ -315,7 +320,7 @@ def _training_args(cls, paths, t, per_device, val_ds, progress):
         logging_steps=t.logging_steps, logging_first_step=True, report_to="none",
         dataloader_drop_last=True, dataloader_num_workers=t.num_workers,
         batch_sampler=LengthSortedBatchSampler, disable_tqdm=not progress,
-        use_cpu=not torch.cuda.is_available(),
+        use_cpu=not gpu,
     )
 
 
@@ -341,7 +346,8 @@ def write_model_card(folder: Path, cfg: RunConfig, results: dict, paths: dict[st
         "tagsets": f"{pairs_meta['tagsets']:,}", "groups": f"{pairs_meta['groups']:,}",
         "train_groups": f"{pairs_meta['train_groups']:,}", "validation_groups": f"{pairs_meta['validation_groups']:,}",
         "train_pairs": f"{pairs_meta['train_pairs']:,}", "validation_pairs": f"{pairs_meta['validation_pairs']:,}",
-        "inputs": ", ".join(cfg.data.inputs), "batch_size": cfg.train.batch_size, "loss": cfg.train.loss,
+        "inputs": ", ".join(cfg.data.inputs), "sources": _source_counts(paths["tagsets"]),
+        "batch_size": cfg.train.batch_size, "loss": cfg.train.loss,
         "hard_negatives": "yes" if cfg.train.hard_negatives else "no",
         "global_steps": results["global_steps"], "train_seconds": results["train_seconds"],
         "ln_batch": f"{results['chance_loss']:.3f}",
@@ -355,6 +361,16 @@ def write_model_card(folder: Path, cfg: RunConfig, results: dict, paths: dict[st
     out = folder / "README.md"
     out.write_text(text, encoding="utf-8")
     return out
+
+
+def _source_counts(tagsets: Path) -> str:
+    from collections import Counter
+
+    from .corpus import read_sources
+
+    if not tagsets.is_file():
+        return "n/a"
+    return ", ".join(f"{n:,} {src}" for src, n in sorted(Counter(read_sources(tagsets)).items()))
 
 
 def _triplet_text(t: dict | None) -> str:
