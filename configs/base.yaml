@@ -1,16 +1,20 @@
 # tagbert-base, the release encoder shipped in the package (tagbert/models/tagbert-base), trained
-# on this project's 2-core CPU within 100 minutes of wall time:
-#   tagbert prepare --config configs/base.yaml
-#   accelerate launch --num_processes 1 --num_cpu_threads_per_process 2 tagbert/pretrain.py --config configs/base.yaml
-#   python scripts/release_base.py runs/base        # copy the model into the package, eval into its card
-# Choices (each measured; see docs/results.md):
-# - data: the Helsinki extract plus synthetic tagsets from the iD presets, a share of them with
-#   generated irrelevant tags. The south-east Finland extract, 5% of the presets and the
-#   irrelevant-key families below are held out, so that `tagbert eval --run runs/base` measures
-#   data and keys training never saw.
-# - pairs: few pairs per group (4, not the paper's 20) and many groups: at a CPU's budget of steps
-#   more distinct tagsets teach more than repeats; positives get generated irrelevant tags, and
-#   one-edit hard negatives focus on road/lane and POI keys and edit numbers to their neighbours.
+# on this project's 2-core CPU in at most 100 minutes of wall time. Reproduce it with
+#   ./scripts/train_base.sh     # tagbert prepare, accelerate launch tagbert/pretrain.py, tagbert eval,
+#                               # then scripts/release_base.py copies the model into the package
+# Choices and why (measurements in docs/results.md):
+# - data: the Helsinki extract plus 200,000 draws from the iD presets (163k unique), half of them with
+#   generated irrelevant tags. South-east Finland, 5% of the presets and three irrelevant-key
+#   families (gnis, uk, canada) are held out, so that `tagbert eval --run runs/base` measures data and
+#   keys training never saw (the price: tagbert-base never saw those families varied).
+# - pairs: 4 pairs per group (the paper's 20 is for a planet of groups; a CPU budget sees a third of
+#   an epoch, so more distinct groups teach more than repeats); positives get generated irrelevant
+#   tags (at most 4 per text: tokens are what a CPU step pays for), anchors too; one-edit hard
+#   negatives favour road/lane and POI keys 4:1 and edit numbers to their neighbours.
+# - model: 2 layers of 144: at a fixed CPU budget more steps helped more than depth (configs/cpu.yaml),
+#   and inference stays far above 10x MiniLM; max_seq_length 96 truncates under 2% of texts.
+# - train: the paper's symmetric loss, group-masked; batch 128 (mini-batch 32 so padding follows each
+#   mini-batch's own longest text), 900 steps with 5% warm-up: about an hour here.
 data:
   inputs: [bundled:helsinki]
   out_dir: runs/base
@@ -41,13 +45,13 @@ train:
   loss: cached_symmetric
   batch_size: 128
   mini_batch_size: 32
-  max_steps: 1200
+  max_steps: 900
   learning_rate: 0.001
   warmup_ratio: 0.05
   hard_negatives: true
-  eval_steps: 200
+  eval_steps: 150
   eval_pairs: 1024
-  save_steps: 200
+  save_steps: 150
   save_total_limit: 2
   logging_steps: 25
   seed: 0

@@ -1,6 +1,6 @@
 """Inference throughput: tagbert against all-MiniLM-L6-v2 on the same real tagsets, same run.
 
-    python eval/bench_inference.py [--model runs/quickstart/model] [--n 2048]
+    python eval/bench_inference.py [--model tagbert-base] [--n 2048]
 
 Both models see exactly the same tagset strings (real tagsets of the bundled extracts, in their
 serialized form). For batch sizes 1, 32 and 256 it reports tagsets per second (inputs are sorted by
@@ -50,7 +50,7 @@ def frame_time(encode, texts, reps: int = 3, bucket: int = 32) -> float:
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--model", default="runs/quickstart/model")
+    ap.add_argument("--model", default="tagbert-base", help="tagbert-base, a model folder or a run folder")
     ap.add_argument("--tagsets", default=None, help="tagsets Parquet (default: extract the bundled data)")
     ap.add_argument("--n", type=int, default=2048, help="tagsets to embed per measurement")
     args = ap.parse_args()

@@ -18,7 +18,7 @@ accelerate launch --num_processes 1 --num_machines 1 --mixed_precision no --dyna
 trained=$(date +%s)
 
 echo "[tagbert] 3/4 evaluation with the baselines in the same run"
-HF_HUB_OFFLINE=1 tagbert eval "$RUN/model" bag-of-tags bag-of-relevant-tags minilm --run "$RUN" -o "$RUN/eval" -q
+HF_HUB_OFFLINE=1 tagbert eval "$RUN/model" bag-of-tags bag-of-relevant-tags minilm --run "$RUN" -o "$RUN/eval" --max-bases 800 -q
 
 echo "[tagbert] 4/4 release: copy the model and its card into the package"
 python scripts/release_base.py "$RUN" --prepare-seconds $((prepared - start)) --train-seconds $((trained - prepared))

@@ -172,7 +172,11 @@ def cmd_neighbors(args) -> int:
 
 # -- parser ---------------------------------------------------------------------------------------
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="tagbert", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(
+        prog="tagbert",
+        description="Embed OpenStreetMap tagsets with tagbert-base (or your own model), and extract, pretrain "
+                    "and evaluate tag encoders.",
+        epilog='example: tagbert embed "highway=primary;lanes=2;oneway=yes"')
     parser.add_argument("--debug", action="store_true", help="show tracebacks on errors")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True

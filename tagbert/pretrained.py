@@ -46,6 +46,9 @@ def resolve_model(spec: str | os.PathLike | None = None) -> Path:
     if text in SHIPPED:
         return pretrained_path(text)
     p = Path(text)
-    if p.is_dir() and not (p / "modules.json").is_file() and (p / "model" / "modules.json").is_file():
-        return p / "model"  # a run folder
+    try:
+        if p.is_dir() and not (p / "modules.json").is_file() and (p / "model" / "modules.json").is_file():
+            return p / "model"  # a run folder
+    except OSError:  # an unreadable folder: the model-folder checks report it, naming the folder
+        pass
     return p

@@ -214,6 +214,10 @@ def pretrain(cfg: RunConfig, *, resume: bool = False, progress: bool = True) -> 
     state.wait_for_everyone()
     transformers.logging.set_verbosity_error()
     transformers.utils.logging.disable_progress_bar()
+    if not progress:  # --no-progress: no bar at all, the datasets library's ones included (logs to files)
+        import datasets
+
+        datasets.disable_progress_bars()
     torch.manual_seed(t.seed)
 
     if world > 1:

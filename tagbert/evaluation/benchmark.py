@@ -529,7 +529,8 @@ def run_eval(model_specs: list[str], out_dir: str | Path, run_dir: str | Path = 
     if "sensitivity" in suites:
         edit_sets = {"heldout": build_edits(heldout_bases, seed, matcher), "all": build_edits(all_bases, seed, matcher)}
     rset = build_retrieval(data, matcher) if "retrieval" in suites else None
-    gen = build_generalisation(run, full, matcher, seed=seed) if "generalisation" in suites else None
+    gen = build_generalisation(run, full, matcher, seed=seed, max_bases=min(max_bases, 1500)) \
+        if "generalisation" in suites else None
     panel_texts = read_panel(panel) if "figures" in suites else []
     results: dict[str, dict] = {}
     figures: list[str] = []
