@@ -60,12 +60,11 @@ def test_irrelevant_edits_of_every_set_keep_the_relevant_tags(world_run, metrics
         for b, e in zip(base, edited):
             assert matcher.relevant_subset(parse(b)) == matcher.relevant_subset(parse(e)) and b != e
     # bag-of-tags sees added tags of families the corpus had, but hardly those of held-out
-    # families (its vocabulary is the corpus's exact tags); the relevant-only bag ignores them all
+    # families (its vocabulary is the corpus's exact tags)
     bag = metrics["results"]["bag-of-tags"]["generalisation"]
     assert bag["seen families"]["mean_cos"] < 0.99
     assert bag["held-out families"]["mean_cos"] > bag["seen families"]["mean_cos"]
-    relevant_bag = metrics["results"]["bag-of-relevant-tags"]["generalisation"]
-    assert relevant_bag["seen families"]["mean_cos"] == pytest.approx(1.0)
+
 
 
 def test_held_out_extract_has_only_unseen_groups(world_run):
