@@ -161,12 +161,23 @@ def cmd_eval(args) -> int:
 
 def cmd_neighbors(args) -> int:
     from .embedding import default_model_path
-    from .evaluation.benchmark import find_neighbors
+    from .neighbors import find_neighbors
 
     _at_least(args.k, 1, "--k")
     for cos, text in find_neighbors(args.tagset, args.model or str(default_model_path()), k=args.k,
-                                    corpus=args.corpus):
+                                    corpus=args.corpus, progress=not args.quiet):
         print(f"{cos:+.4f}\t{text}")
+    return 0
+
+
+def cmd_index(args) -> int:
+    from .embedding import default_model_path
+    from .neighbors import build_index
+
+    index = build_index(args.corpus, args.model or str(default_model_path()), args.output,
+                        progress=not args.quiet)
+    print(f"indexed {len(index.texts):,} tagsets ({index.embeddings.shape[1]} dims, model {index.meta['model']}) "
+          f"into {index.folder}")
     return 0
 
 
@@ -248,8 +259,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("tagset", help='a tagset, e.g. "highway=primary;lanes=2"')
     p.add_argument("--k", type=int, default=10)
     p.add_argument("--model", default=None, help="tagbert-base, a model folder or a baseline (default: $TAGBERT_MODEL or tagbert-base)")
-    p.add_argument("--corpus", default=None, help="tagsets Parquet (default: the bundled extracts, read on the fly)")
+    p.add_argument("--corpus", default=None,
+                   help="tagsets Parquet, OSM file or index folder (default: the bundled extracts); embedded "
+                        "once per model and kept in an index in the cache ($TAGBERT_CACHE, ~/.cache/tagbert)")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar while a corpus is embedded")
     p.set_defaults(func=cmd_neighbors)
+
+    p = sub.add_parser("index", help="embed a corpus once into an index folder for 'tagbert neighbors --corpus'")
+    p.add_argument("corpus", help="tagsets Parquet (tagbert extract), OSM file, or 'bundled'")
+    p.add_argument("--model", default=None, help="tagbert-base, a model folder or a baseline (default: $TAGBERT_MODEL or tagbert-base)")
+    p.add_argument("-o", "--output", required=True, help="index folder to write")
+    p.add_argument("-q", "--quiet", action="store_true")
+    p.set_defaults(func=cmd_index)
 
     p = sub.add_parser("prepare", help="the data pipeline end to end: extract, tokenizer, pairs")
     p.add_argument("-q", "--quiet", action="store_true")

@@ -15,6 +15,20 @@ def _bundled(name: str) -> Path:
     raise FileNotFoundError(f"bundled extract {name} is not installed with the package")
 
 
+@pytest.fixture(scope="session", autouse=True)
+def _tagbert_cache(tmp_path_factory):
+    """Index folders that 'tagbert neighbors' builds go to a temporary cache, not ~/.cache."""
+    import os
+
+    old = os.environ.get("TAGBERT_CACHE")
+    os.environ["TAGBERT_CACHE"] = str(tmp_path_factory.mktemp("tagbert-cache"))
+    yield
+    if old is None:
+        os.environ.pop("TAGBERT_CACHE", None)
+    else:
+        os.environ["TAGBERT_CACHE"] = old
+
+
 @pytest.fixture(scope="session")
 def helsinki_pbf() -> Path:
     """tagbert/data/osm/helsinki.osm.pbf (© OpenStreetMap contributors, ODbL 1.0); read-only."""

@@ -416,7 +416,9 @@ CASES: list[Case] = [
     Case("neighbors/k-zero", lambda b: ["neighbors", "a=b", "--k", "0", "--model", "bag-of-tags"], "--k must be at least 1"),
     Case("neighbors/bad-tagset", lambda b: ["neighbors", "=primary", "--model", "bag-of-tags", "--corpus", b.tagsets],
          "empty key"),
-    *_tagsets_cases("neighbors", lambda b, t: ["neighbors", "highway=primary", "--model", "bag-of-tags", "--corpus", t]),
+    *[c for c in _tagsets_cases("neighbors", lambda b, t: ["neighbors", "highway=primary", "--model", "bag-of-tags",
+                                                            "--corpus", t])
+      if c.id != "neighbors/tagsets-is-an-osm-file"],  # an OSM file is a corpus too (tests/test_neighbors.py)
     Case("neighbors/unknown-model", lambda b: ["neighbors", "a=b", "--model", "nope", "--corpus", b.tagsets],
          "unknown model 'nope'"),
     *[c for c in _model_cases("neighbors", lambda b, m: ["neighbors", "a=b", "--model", m, "--corpus", b.tagsets],
@@ -625,7 +627,7 @@ def test_pretrain_usage_error(capsys):
 # -- real processes --------------------------------------------------------------------------------
 SUBPROCESS = ["extract/input-png", "prepare/input-corrupt-pbf", "tokenizer/tagsets-wrong-columns",
               "pairs/config-wrong-type", "embed/model-corrupt-weights", "export/model-config-only",
-              "eval/run-text-groups", "neighbors/tagsets-is-an-osm-file", "pretrain/not-prepared",
+              "eval/run-text-groups", "neighbors/tagsets-text", "pretrain/not-prepared",
               "pretrain/resume-without-checkpoint"]   # the last one loads torch, accelerate & co.
 DEBUG = ["extract/input-png", "pretrain/config-wrong-type"]
 

@@ -249,27 +249,6 @@ def neighbor_scores(embed, tagsets: list[Tagset], k: int = 10, matcher: KeyMatch
             "queries": len(texts)}
 
 
-def nearest(embed, query: str, corpus: list[str], k: int = 10) -> list[tuple[float, str]]:
-    """The k corpus texts nearest to ``query`` by cosine, best first."""
-    if not corpus:
-        raise InputError("the corpus has no tagsets")
-    e = embed(corpus)
-    d, i = knn(e, min(k, len(corpus)), embed([query]), exclude_self=False)
-    return [(float(s), corpus[j]) for s, j in zip(d[0], i[0]) if j >= 0]
-
-
-def find_neighbors(tagset: str, model: str, *, k: int = 10, corpus: str | Path | None = None) -> list[tuple[float, str]]:
-    """``tagbert neighbors``: the k real tagsets nearest to ``tagset`` under ``model`` (a folder or a
-    baseline name); corpus = a tagsets Parquet, default the bundled extracts read on the fly."""
-    from ..extract import extract_tagsets, iter_tagsets, read_tagsets
-
-    query = serialize(parse(tagset))
-    table = read_tagsets(corpus) if corpus else extract_tagsets(["bundled"])
-    tagsets = [ts for ts, _ in iter_tagsets(table) if len(ts)]
-    [m] = resolve_models([model], vocabulary_tagsets=tagsets)
-    return nearest(m.embed, query, [serialize(t) for t in tagsets], k)
-
-
 # -- linear probes --------------------------------------------------------------------------------
 ROADS = ("motorway", "trunk", "primary", "secondary", "tertiary", "unclassified", "residential", "service",
          "living_street")

@@ -135,24 +135,31 @@ def _display_name(folder: Path, taken: set[str]) -> str:
     return name
 
 
+def checked_model_folder(spec: str) -> Path | None:
+    """The model folder a spec names, after the folder checks (None for a baseline); an unknown
+    bare name is a one-line InputError."""
+    from ..model import check_model_folder
+    from ..pretrained import SHIPPED
+
+    if spec in BASELINES:
+        return None
+    p = Path(spec)
+    if spec not in SHIPPED and not p.exists() and "/" not in spec and "\\" not in spec and not spec.startswith("."):
+        raise InputError(f"unknown model {spec!r}: not a folder, not a shipped model ({', '.join(SHIPPED)}) "
+                         f"and not a baseline ({', '.join(BASELINES)})")
+    return check_model_folder(p)
+
+
 def resolve_models(specs: list[str], *, vocabulary_tagsets: list[Tagset] | None = None,
                    common_tagsets: list[Tagset] | None = None, run_dir: Path | None = None, seed: int = 0,
                    progress: bool = False) -> list[EvalModel]:
     """Turn model specs (folders or baseline names) into EvalModels; errors are one-line InputErrors."""
-    from ..model import check_model_folder, load_model
+    from ..model import load_model
     from ..pretrained import SHIPPED, resolve_model
 
     if not specs:
         raise InputError("give at least one model (a model folder or one of: " + ", ".join(BASELINES) + ")")
-    folders = []
-    for s in specs:
-        if s in BASELINES:
-            continue
-        p = Path(s)
-        if s not in SHIPPED and not p.exists() and "/" not in s and "\\" not in s and not s.startswith("."):
-            raise InputError(f"unknown model {s!r}: not a folder, not a shipped model ({', '.join(SHIPPED)}) "
-                             f"and not a baseline ({', '.join(BASELINES)})")
-        folders.append(check_model_folder(p))
+    folders = [f for f in map(checked_model_folder, specs) if f is not None]
     first = folders[0] if folders else None
     out: list[EvalModel] = []
     taken: set[str] = set()

@@ -1,0 +1,243 @@
+"""Nearest-neighbour search over a tagset corpus, with a lasting index.
+
+``tagbert neighbors`` used to embed its whole corpus on every call (23 s on the bundled data).
+Now a corpus is embedded once per model into an *index folder*:
+
+* ``texts.parquet``: the corpus tagsets as text (column ``text``), in corpus order;
+* ``embeddings.npy``: their unit-length float32 embeddings, one row per text;
+* ``index.faiss``: a faiss inner-product index over those rows (cosine = inner product);
+* ``meta.json``: the model and corpus it was built from, with their fingerprints.
+
+An index folder is also a corpus: ``--corpus`` takes one, and a different ``--model`` re-embeds
+its texts. Without ``-o``, index folders live in a cache (``$TAGBERT_CACHE``, else
+``$XDG_CACHE_HOME/tagbert``, else ``~/.cache/tagbert``) under ``neighbors/<key>``, where the key
+hashes the model's and the corpus's fingerprints: a model or corpus that changed has another key,
+so a stale index is never reused. Fingerprints hash bytes, not names: every file of a model folder
+that decides its output (weights, configs, tokenizer; not its card or logs), and the corpus file
+(for ``bundled``, the bundled extracts).
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .errors import InputError
+from .tags import Tagset, parse, serialize
+
+FORMAT = 1
+OSM_SUFFIXES = (".osm", ".osm.pbf", ".pbf", ".osm.bz2")
+FILES = ("texts.parquet", "embeddings.npy", "index.faiss", "meta.json")
+# files of a model folder that do not change what it computes
+_NOT_MODEL = {"README.md", "train_log.jsonl", "loss.png", "pretrain_config.yaml", "eval_report.md"}
+
+__all__ = ["NeighborIndex", "build_index", "open_index", "find_neighbors", "model_fingerprint",
+           "corpus_fingerprint", "cache_dir", "is_index"]
+
+
+def cache_dir() -> Path:
+    """Where index folders built on the fly are kept."""
+    root = os.environ.get("TAGBERT_CACHE")
+    if root:
+        return Path(root)
+    xdg = os.environ.get("XDG_CACHE_HOME")
+    return (Path(xdg) if xdg else Path.home() / ".cache") / "tagbert"
+
+
+def is_index(path: str | os.PathLike | None) -> bool:
+    return path is not None and (Path(path) / "meta.json").is_file() and (Path(path) / "index.faiss").is_file()
+
+
+def _hash_files(files: list[Path], root: Path) -> str:
+    h = hashlib.sha256()
+    for f in sorted(files):
+        h.update(str(f.relative_to(root)).encode() + b"\0")
+        try:
+            with f.open("rb") as fh:
+                for block in iter(lambda: fh.read(1 << 20), b""):
+                    h.update(block)
+        except PermissionError:
+            raise InputError(f"{f}: permission denied") from None
+        except OSError as e:
+            raise InputError(f"{f}: cannot read it ({e.strerror or e})") from None
+        h.update(b"\0")
+    return h.hexdigest()
+
+
+def model_fingerprint(spec: str) -> str:
+    """A hash of what decides the model's embeddings: the model folder's files (a shipped name or
+    a run folder resolves to its model folder; the folder checks run first), or the baseline's
+    name (a bag of tags is a function of the corpus, whose fingerprint is taken separately)."""
+    from .evaluation.models import checked_model_folder
+
+    folder = checked_model_folder(spec)
+    if folder is None:
+        return f"baseline:{spec}"
+    files = [p for p in folder.rglob("*") if p.is_file() and p.name not in _NOT_MODEL]
+    return "model:" + _hash_files(files, folder)
+
+
+def corpus_fingerprint(corpus: str | os.PathLike | None) -> str:
+    """A hash of the corpus bytes (``None`` or ``bundled``: the bundled extracts; an index folder:
+    its texts)."""
+    from .io import bundled_osm_files
+
+    if corpus is None or str(corpus) == "bundled":
+        files = bundled_osm_files()
+        return "bundled:" + _hash_files(files, files[0].parent)
+    p = Path(corpus)
+    if is_index(p):
+        return "index:" + _hash_files([p / "texts.parquet"], p)
+    if p.is_dir():
+        raise InputError(f"{p}: is a directory (a corpus is a tagsets Parquet, an OSM file, 'bundled' "
+                         f"or an index folder from 'tagbert index')")
+    if not p.is_file():
+        raise InputError(f"{p}: no such file (a corpus is a tagsets Parquet, an OSM file, 'bundled' "
+                         f"or an index folder from 'tagbert index')")
+    return "file:" + _hash_files([p], p.parent)
+
+
+def _corpus_texts(corpus: str | os.PathLike | None) -> list[str]:
+    """The non-empty tagsets of a corpus as text: a tagsets Parquet (``tagbert extract``), an OSM
+    file, ``bundled`` (default) or an index folder."""
+    from .extract import extract_tagsets, iter_tagsets, read_tagsets
+
+    if corpus is not None and is_index(corpus):
+        return NeighborIndex.load(corpus).texts
+    if corpus is None or str(corpus) == "bundled":
+        table = extract_tagsets(["bundled"])
+    elif str(corpus).lower().endswith(OSM_SUFFIXES):
+        table = extract_tagsets([corpus])
+    else:
+        table = read_tagsets(corpus)  # a tagsets Parquet, or its one-line error
+    texts = [serialize(ts) for ts, _ in iter_tagsets(table) if len(ts)]
+    if not texts:
+        raise InputError(f"corpus {corpus or 'bundled'} has no tagsets")
+    return texts
+
+
+def _embedder(model: str, texts: list[str], progress: bool = False):
+    from .evaluation.models import resolve_models
+
+    vocabulary = [parse(t) for t in texts] if model in ("bag-of-tags", "bag-of-relevant-tags") else None
+    [m] = resolve_models([model], vocabulary_tagsets=vocabulary, progress=progress)
+    return m.embed
+
+
+def _unit(x: np.ndarray) -> np.ndarray:
+    x = np.asarray(x, dtype=np.float32)
+    n = np.linalg.norm(x, axis=1, keepdims=True)
+    return np.ascontiguousarray(x / np.where(n > 0, n, 1.0))
+
+
+@dataclass
+class NeighborIndex:
+    """An embedded corpus and its faiss index (see the module doc)."""
+
+    folder: Path
+    texts: list[str]
+    embeddings: np.ndarray
+    index: object
+    meta: dict
+
+    @classmethod
+    def load(cls, folder: str | os.PathLike) -> "NeighborIndex":
+        import faiss
+        import pyarrow.parquet as pq
+
+        folder = Path(folder)
+        missing = [f for f in FILES if not (folder / f).is_file()]
+        if missing:
+            raise InputError(f"{folder}: not an index folder (missing {', '.join(missing)}); "
+                             f"build one with 'tagbert index CORPUS -o {folder}'")
+        meta = json.loads((folder / "meta.json").read_text(encoding="utf-8"))
+        if meta.get("format") != FORMAT:
+            raise InputError(f"{folder}: index format {meta.get('format')!r}, this tagbert reads {FORMAT}; rebuild it")
+        texts = pq.read_table(folder / "texts.parquet").column("text").to_pylist()
+        emb = np.load(folder / "embeddings.npy", mmap_mode="r")
+        index = faiss.read_index(str(folder / "index.faiss"))
+        if not len(texts) == emb.shape[0] == index.ntotal == meta.get("count"):
+            raise InputError(f"{folder}: texts, embeddings and index disagree in size; rebuild it")
+        return cls(folder, texts, emb, index, meta)
+
+    def search(self, query_embeddings: np.ndarray, k: int = 10) -> list[list[tuple[float, str]]]:
+        """For each query row, the ``k`` nearest corpus texts by cosine, best first."""
+        d, i = self.index.search(_unit(query_embeddings), min(k, len(self.texts)))
+        return [[(float(s), self.texts[j]) for s, j in zip(dr, ir) if j >= 0] for dr, ir in zip(d, i)]
+
+
+def build_index(corpus: str | os.PathLike | None, model: str, out_dir: str | os.PathLike, *,
+                progress: bool = False, embed=None) -> NeighborIndex:
+    """Embed ``corpus`` with ``model`` and write an index folder at ``out_dir`` (atomically)."""
+    import faiss
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    from .io import atomic_path
+
+    texts = _corpus_texts(corpus)
+    embed = embed or _embedder(model, texts, progress)
+    emb = _unit(embed(texts))
+    index = faiss.IndexFlatIP(emb.shape[1])
+    index.add(emb)
+    meta = {"format": FORMAT, "model": str(model), "model_fingerprint": model_fingerprint(model),
+            "corpus": str(corpus) if corpus is not None else "bundled",
+            "corpus_fingerprint": corpus_fingerprint(corpus), "count": len(texts), "dim": int(emb.shape[1])}
+    with atomic_path(out_dir, is_dir=True) as tmp:
+        pq.write_table(pa.table({"text": pa.array(texts, pa.string())}), tmp / "texts.parquet")
+        np.save(tmp / "embeddings.npy", emb)
+        faiss.write_index(index, str(tmp / "index.faiss"))
+        (tmp / "meta.json").write_text(json.dumps(meta, indent=2) + "\n", encoding="utf-8")
+    return NeighborIndex.load(out_dir)
+
+
+def _key(model_fp: str, corpus_fp: str) -> str:
+    return hashlib.sha256(f"{FORMAT}\0{model_fp}\0{corpus_fp}".encode()).hexdigest()[:24]
+
+
+def open_index(corpus: str | os.PathLike | None, model: str, *, progress: bool = False) -> tuple[NeighborIndex, bool]:
+    """The index of ``corpus`` under ``model``, built (into the cache) if no current one exists.
+    Returns (index, built). An index folder given as the corpus is used as is when it was built
+    with this model from a corpus that has not changed since; otherwise its texts are re-embedded."""
+    model_fp = model_fingerprint(model)
+    if corpus is not None and is_index(corpus):
+        found = NeighborIndex.load(corpus)
+        if found.meta.get("model_fingerprint") == model_fp and not _source_changed(found.meta):
+            return found, False
+    folder = cache_dir() / "neighbors" / _key(model_fp, corpus_fingerprint(corpus))
+    if is_index(folder):
+        try:
+            found = NeighborIndex.load(folder)
+            if found.meta.get("model_fingerprint") == model_fp:
+                return found, False
+        except InputError:
+            pass  # a damaged cache entry is rebuilt
+    return build_index(corpus, model, folder, progress=progress), True
+
+
+def _source_changed(meta: dict) -> bool:
+    """True when the corpus an index folder was built from still exists and now has other bytes."""
+    src = meta.get("corpus")
+    if src is None:
+        return False
+    if src != "bundled" and not Path(src).exists():
+        return False  # the source is gone: the index folder is the corpus now
+    try:
+        return corpus_fingerprint(None if src == "bundled" else src) != meta.get("corpus_fingerprint")
+    except InputError:
+        return False
+
+
+def find_neighbors(tagset: str | Tagset, model: str, *, k: int = 10, corpus: str | os.PathLike | None = None,
+                   progress: bool = False) -> list[tuple[float, str]]:
+    """``tagbert neighbors``: the ``k`` corpus tagsets nearest to ``tagset`` under ``model``.
+    The corpus (default: the bundled extracts) is embedded once per model; later calls load the
+    index (see :func:`open_index`)."""
+    query = serialize(tagset if isinstance(tagset, Tagset) else parse(tagset))
+    index, _ = open_index(corpus, model, progress=progress)
+    embed = _embedder(model, index.texts)
+    return index.search(embed([query]), k)[0]
