@@ -43,6 +43,13 @@ class TokenizerConfig:
     """A merge must occur this often in the training text (filters one-off typos and IDs)."""
     heldout_fraction: float = 0.05
     """Share of unique tagsets held out from tokenizer training to measure [UNK] rate."""
+    whole_tags: str = "none"
+    """Which tags are one pre-tokenised word, so that WordPiece learns frequent ones as single
+    tokens that bind the value to its key: ``none`` (the key ``lanes=`` and the value ``2`` are
+    separate words, and a value token like ``2`` means the same after any key), ``numbers``
+    (tags whose value is a number or yes/no: ``lanes=2``, ``maxspeed=50``, ``oneway=yes``; word
+    values such as ``highway=primary`` stay split) or ``all`` (every tag whose value has no
+    whitespace). A rarer whole tag is the key plus ``##`` pieces of its value."""
     seed: int = 0
 
 
@@ -320,6 +327,7 @@ _ALL_OR_AT_LEAST_1 = (lambda v: v == -1 or v >= 1, "must be -1 (all) or at least
 _RULES: dict[str, tuple] = {
     "tokenizer.vocab_size": _AT_LEAST_1, "tokenizer.min_frequency": _AT_LEAST_0,
     "tokenizer.heldout_fraction": _FRACTION_BELOW_1,
+    "tokenizer.whole_tags": (lambda v: v in ("none", "numbers", "all"), "must be one of none, numbers, all"),
     "pairs.pairs_per_group": _AT_LEAST_1, "pairs.val_fraction": _FRACTION_BELOW_1,
     "pairs.augment_multi_member": _FRACTION, "pairs.drop_irrelevant": _FRACTION, "pairs.transplant_max": _AT_LEAST_0,
     "pairs.generated_irrelevant": _FRACTION, "pairs.anchor_irrelevant": _FRACTION,

@@ -47,6 +47,15 @@ from .tags import serialize
 # pieces, in order of preference: a whole key with its '=' at the start of a tag; a run of letters;
 # a run of digits; any other single character (';', ':', '+', '/', ...). Whitespace separates.
 PRE_TOKEN_PATTERN = r"(?:^|(?<=;))[^=;]+=|[\p{L}\p{M}]+|\p{N}+|[^\s\p{L}\p{M}\p{N}]"
+# with ``tokenizer.whole_tags: all``: first, a whole tag ``key=value`` whose value has no whitespace and no
+# ';' is one word, so WordPiece learns frequent tags (``lanes=2``, ``maxspeed=50``, ``oneway=yes``)
+# as single tokens and spells rarer ones as the key plus ``##`` pieces of the value.
+WHOLE_TAG_PATTERN = r"(?:^|(?<=;))[^=;\s]+=[^;\s]+(?=;|$)|" + PRE_TOKEN_PATTERN
+# with ``tokenizer.whole_tags: numbers``: only tags whose value is a number or yes/no are whole
+# words (``lanes=2``, ``maxspeed=50``, ``oneway=yes``): the values that mean nothing without their
+# key. Word values (``highway=primary``) keep the key and value tokens they share with other tags.
+NUMERIC_TAG_PATTERN = r"(?:^|(?<=;))[^=;\s]+=(?:-?\d+(?:\.\d+)?|yes|no)(?=;|$)|" + PRE_TOKEN_PATTERN
+_PATTERNS = {"none": PRE_TOKEN_PATTERN, "numbers": NUMERIC_TAG_PATTERN, "all": WHOLE_TAG_PATTERN}
 SPECIAL_TOKENS = ["[PAD]", "[UNK]", "[CLS]", "[SEP]", "[MASK]"]
 CONTINUING_PREFIX = "##"
 
@@ -57,14 +66,15 @@ def _heldout(text: str, fraction: float, seed: int) -> bool:
     return int.from_bytes(h, "big") / 2**64 < fraction
 
 
-def build_tokenizer_model():
-    """An untrained WordPiece pipeline with tagbert's normaliser and pre-tokeniser."""
+def build_tokenizer_model(whole_tags: str = "none"):
+    """An untrained WordPiece pipeline with tagbert's normaliser and pre-tokeniser
+    (``whole_tags``: ``none``, ``numbers`` or ``all``; see ``TokenizerConfig.whole_tags``)."""
     from tokenizers import Regex, Tokenizer, decoders, models, normalizers, pre_tokenizers
 
     tok = Tokenizer(models.WordPiece(unk_token="[UNK]", max_input_chars_per_word=100))
     tok.normalizer = normalizers.Sequence([normalizers.NFC(), normalizers.Lowercase()])
     tok.pre_tokenizer = pre_tokenizers.Sequence(
-        [pre_tokenizers.Split(Regex(PRE_TOKEN_PATTERN), "isolated"), pre_tokenizers.WhitespaceSplit()]
+        [pre_tokenizers.Split(Regex(_PATTERNS[whole_tags]), "isolated"), pre_tokenizers.WhitespaceSplit()]
     )
     tok.decoder = decoders.WordPiece(prefix="##")
     return tok
@@ -112,7 +122,7 @@ def train_tokenizer(tagsets_path: str | Path, out_dir: str | Path, cfg: Tokenize
     train_text = [serialize(ts, rng=rng) for ts, _ in train]
     heldout = [text for _, text in heldout]
 
-    tok = build_tokenizer_model()
+    tok = build_tokenizer_model(cfg.whole_tags)
     vocab = train_wordpiece(word_counts(tok, train_text), vocab_size=cfg.vocab_size,
                             min_frequency=cfg.min_frequency, special_tokens=SPECIAL_TOKENS,
                             progress=progress)

@@ -26,6 +26,27 @@ def test_pre_tokenizer_keeps_keys_whole_and_separators_apart():
                       ";", "cuisine=", "pizza", ";", "burger"]
 
 
+def test_whole_tags_pre_tokenizer_binds_values_to_keys():
+    text = "highway=primary;lanes=2;maxspeed=30 mph;oneway=yes;width=3.5;name=Main Street;cuisine=pizza;burger"
+    numbers = [p for p, _ in build_tokenizer_model("numbers").pre_tokenizer.pre_tokenize_str(text)]
+    assert numbers == ["highway=", "primary", ";", "lanes=2", ";", "maxspeed=", "30", "mph", ";", "oneway=yes",
+                       ";", "width=3.5", ";", "name=", "Main", "Street", ";", "cuisine=", "pizza", ";", "burger"]
+    every = [p for p, _ in build_tokenizer_model("all").pre_tokenizer.pre_tokenize_str(text)]
+    assert every[:7] == ["highway=primary", ";", "lanes=2", ";", "maxspeed=", "30", "mph"]
+    assert "cuisine=pizza" in every and "name=" in every  # a value with a space stays split
+
+
+def test_numbers_tokenizer_has_whole_number_tags_and_spells_unseen_ones(tmp_path, bundled_tagsets_path):
+    out = tmp_path / "tok"
+    train_tokenizer(bundled_tagsets_path, out, TokenizerConfig(vocab_size=3000, whole_tags="numbers"))
+    tok = load_tokenizer(out)
+    assert tok.tokenize("highway=primary;lanes=2;oneway=yes") == ["highway=", "primary", ";", "lanes=2", ";",
+                                                                  "oneway=yes"]
+    unseen = tok.tokenize("lanes=97")  # a number never seen with its key: key plus pieces, no [UNK]
+    assert unseen[0] == "lanes=" and "[UNK]" not in unseen and len(unseen) >= 2
+    assert json.loads((out / "tagbert_tokenizer.json").read_text())["config"]["whole_tags"] == "numbers"
+
+
 def test_report_measures_heldout_unk_rate_and_length(trained):
     _, out, report = trained
     assert report["heldout_tagsets"] > 0 and report["train_tagsets"] > 10 * report["heldout_tagsets"]
