@@ -1,16 +1,20 @@
-"""Benchmark ``tagbert extract`` against osmium-tool on the same (larger) PBF file.
+"""Benchmark ``tagbert extract``'s two readers against osmium-tool on the same (larger) PBF file.
 
 Not a test. Builds ``bench_data/helsinki-x{N}.osm.pbf`` once (the bundled Helsinki extract copied N
 times with shifted IDs, so the file stays sorted and valid; way node refs and relation members are
 shifted too), then times, best of ``--repeat`` runs each, in one process:
 
-* ``tagbert.extract.extract(FILE, OUT)`` (library call; what ``tagbert extract`` runs),
-* ``osmium cat FILE -o /dev/null -f opl -O`` (decode + write every object as text),
-* ``osmium tags-count FILE`` (decode + count every tag in C++),
+* ``extract(FILE, OUT, reader="duckdb", threads=T)`` for T = 1 and 2 (DuckDB's ``ST_ReadOSM`` and
+  a ``GROUP BY`` inside DuckDB; what ``tagbert extract`` runs on PBF files);
+* ``extract(FILE, OUT, reader="pyosmium")`` (libosmium's reader, counting in a Python dict);
+* ``osmium cat FILE -o /dev/null -f opl -O`` (decode + write every object as text), with
+  ``OSMIUM_POOL_THREADS`` = 1 and 2;
+* ``osmium tags-count FILE`` (decode + count every tag in C++);
 
-(the runs alternate, so a change in the machine's load hits all three alike) and prints
-objects/second for each (all objects in the file: every tool reads all of them), the ratio of
-tagbert's time to osmium's, and tagbert's peak memory in a fresh process.
+(the runs alternate, so a change in the machine's load hits all alike) and prints objects/second
+for each (all objects in the file: every tool reads all of them), each one's time as a ratio of
+the DuckDB reader's (2 threads), and both readers' peak memory in a fresh process. It checks that
+both readers wrote byte-identical Parquet files. osmium-tool rows are left out if it is missing.
 
     .venv/bin/python eval/bench_extract.py                 # 100 copies: 3.0 M objects, 68 MB
     .venv/bin/python eval/bench_extract.py --copies 300    # 9.0 M objects
@@ -77,19 +81,22 @@ def build_bench_pbf(src: Path, dest: Path, copies: int) -> Path:
 
 
 def file_counts(path: Path) -> dict:
-    out = subprocess.run(["osmium", "fileinfo", "-e", "-j", str(path)], check=True, capture_output=True, text=True)
-    count = json.loads(out.stdout)["data"]["count"]
-    return {k: count[k] for k in ("nodes", "ways", "relations")}
+    """Objects of each type in the file, tagged or not (libosmium's reader)."""
+    counts = {"nodes": 0, "ways": 0, "relations": 0}
+    for o in osmium.FileProcessor(str(path), osmium.osm.NODE | osmium.osm.WAY | osmium.osm.RELATION):
+        counts["nodes" if o.is_node() else "ways" if o.is_way() else "relations"] += 1
+    return counts
 
 
-def peak_rss_mb(bench: Path, out: Path) -> float:
-    """Peak resident memory of a fresh process that runs one extraction (Python + libosmium's
-    read-ahead queues + the dict of unique tagsets)."""
+def peak_rss_mb(bench: Path, out: Path, reader: str) -> float:
+    """Peak resident memory of a fresh process that runs one extraction with ``reader`` (Python +
+    the reader's buffers + its table of unique tagsets)."""
     code = ("import resource, sys\n"
             "from tagbert.extract import extract\n"
-            "extract([sys.argv[1]], sys.argv[2], progress=False)\n"
+            "extract([sys.argv[1]], sys.argv[2], progress=False, reader=sys.argv[3])\n"
             "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)\n")
-    res = subprocess.run([sys.executable, "-c", code, str(bench), str(out)], check=True, capture_output=True, text=True)
+    res = subprocess.run([sys.executable, "-c", code, str(bench), str(out), reader], check=True,
+                         capture_output=True, text=True)
     return int(res.stdout.split()[-1]) / 1024
 
 
@@ -112,9 +119,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--data-dir", default=str(ROOT / "bench_data"), help="cache folder (git-ignored)")
     ap.add_argument("--rebuild", action="store_true", help="rebuild the benchmark file")
     args = ap.parse_args(argv)
-    if shutil.which("osmium") is None:
-        print("bench_extract: osmium-tool is not installed (apt-get install osmium-tool)", file=sys.stderr)
-        return 1
+    has_osmium = shutil.which("osmium") is not None
+    if not has_osmium:
+        print("bench_extract: osmium-tool is not installed (apt-get install osmium-tool); its rows are left out",
+              file=sys.stderr)
 
     src = next(p for p in bundled_osm_files() if p.name == "helsinki.osm.pbf")
     bench = Path(args.data_dir) / f"helsinki-x{args.copies}.osm.pbf"
@@ -126,48 +134,54 @@ def main(argv: list[str] | None = None) -> int:
     objects = sum(counts.values())
 
     with tempfile.TemporaryDirectory() as tmp:
-        out = Path(tmp) / "tagsets.parquet"
+        outs = {name: Path(tmp) / f"{name}.parquet" for name in ("duckdb-1", "duckdb-2", "pyosmium")}
         stats = {}
 
-        def run_tagbert():
-            stats.update(extract([bench], out, progress=False))
+        def tagbert(name, **kw):
+            return lambda: stats.__setitem__(name, extract([bench], outs[name], progress=False, **kw))
 
-        def run_cat():
-            subprocess.run(["osmium", "cat", str(bench), "-o", "/dev/null", "-f", "opl", "-O"], check=True)
+        def osmium_cmd(cmd, threads=None):
+            env = dict(os.environ, **({"OSMIUM_POOL_THREADS": str(threads)} if threads else {}))
+            return lambda: subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, env=env)
 
-        def run_tags_count():
-            subprocess.run(["osmium", "tags-count", str(bench)], check=True, stdout=subprocess.DEVNULL)
-
+        runs = {"tagbert extract, DuckDB reader, 1 thread": tagbert("duckdb-1", reader="duckdb", threads=1),
+                "tagbert extract, DuckDB reader, 2 threads": tagbert("duckdb-2", reader="duckdb", threads=2),
+                "tagbert extract, pyosmium reader": tagbert("pyosmium", reader="pyosmium")}
+        if has_osmium:
+            cat = ["osmium", "cat", str(bench), "-o", "/dev/null", "-f", "opl", "-O"]
+            runs["osmium cat -f opl, 1 pool thread"] = osmium_cmd(cat, 1)
+            runs["osmium cat -f opl, 2 pool threads"] = osmium_cmd(cat, 2)
+            runs["osmium tags-count"] = osmium_cmd(["osmium", "tags-count", str(bench)])
         load_before = os.getloadavg()
-        best = best_times(args.repeat, {"tagbert": run_tagbert, "cat": run_cat, "tags-count": run_tags_count})
-        t_tagbert, t_cat, t_count = best["tagbert"], best["cat"], best["tags-count"]
+        best = best_times(args.repeat, runs)
         load_after = os.getloadavg()
-        rss = peak_rss_mb(bench, out)
+        identical = outs["duckdb-1"].read_bytes() == outs["duckdb-2"].read_bytes() == outs["pyosmium"].read_bytes()
+        rss = {r: peak_rss_mb(bench, Path(tmp) / f"rss-{r}.parquet", r) for r in ("duckdb", "pyosmium")}
 
+    ref_name = "tagbert extract, DuckDB reader, 2 threads"
+    ref = best[ref_name]
+    tagged, unique = stats["duckdb-2"]["objects"], stats["duckdb-2"]["unique_tagsets"]
     result = {
         "file": str(bench), "size_mb": round(bench.stat().st_size / 1e6, 1), "objects": objects, **counts,
-        "tagged_objects": stats["objects"], "unique_tagsets": stats["unique_tagsets"],
-        "best_of": args.repeat,
-        "tagbert_s": round(t_tagbert, 2), "osmium_cat_opl_s": round(t_cat, 2), "osmium_tags_count_s": round(t_count, 2),
-        "tagbert_objects_per_s": round(objects / t_tagbert),
-        "tagbert_tagged_objects_per_s": round(stats["objects"] / t_tagbert),
-        "osmium_cat_opl_objects_per_s": round(objects / t_cat),
-        "osmium_tags_count_objects_per_s": round(objects / t_count),
-        "ratio_tagbert_vs_cat_opl": round(t_tagbert / t_cat, 2),
-        "ratio_tagbert_vs_tags_count": round(t_tagbert / t_count, 2),
-        "tagbert_peak_rss_mb": round(rss),
+        "tagged_objects": tagged, "unique_tagsets": unique, "best_of": args.repeat,
+        "seconds": {k: round(v, 2) for k, v in best.items()},
+        "time_vs_duckdb_2_threads": {k: round(v / ref, 2) for k, v in best.items()},
+        "outputs_byte_identical": identical, "peak_rss_mb": {k: round(v) for k, v in rss.items()},
         "cpus": os.cpu_count(), "loadavg_1min_before_after": [round(load_before[0], 2), round(load_after[0], 2)],
         "python": platform.python_version(),
     }
-    w = max(len(k) for k in ("tagbert extract", "osmium cat -f opl", "osmium tags-count"))
+    w = max(map(len, best))
     print(f"{bench.name}: {objects:,} objects ({counts['nodes']:,} nodes, {counts['ways']:,} ways, "
-          f"{counts['relations']:,} relations), {stats['objects']:,} tagged, {stats['unique_tagsets']:,} unique tagsets")
-    for name, t in (("tagbert extract", t_tagbert), ("osmium cat -f opl", t_cat), ("osmium tags-count", t_count)):
-        print(f"  {name:<{w}}  {t:7.2f} s  {objects / t / 1e6:6.2f} M objects/s  ({t / t_tagbert:.2f}x tagbert's time)")
-    print(f"  tagbert takes {t_tagbert / t_cat:.2f}x the time of osmium cat -f opl, "
-          f"{t_tagbert / t_count:.2f}x that of osmium tags-count (best of {args.repeat}; "
-          f"{os.cpu_count()} CPUs, load {load_before[0]:.2f} -> {load_after[0]:.2f})")
-    print(f"  tagbert extract peak memory (fresh process): {rss:.0f} MB")
+          f"{counts['relations']:,} relations), {tagged:,} tagged, {unique:,} unique tagsets")
+    for name, t in best.items():
+        print(f"  {name:<{w}}  {t:7.2f} s  {objects / t / 1e6:6.2f} M objects/s  ({t / ref:.2f}x the DuckDB reader's time)")
+    if has_osmium:
+        cat2 = best["osmium cat -f opl, 2 pool threads"]
+        print(f"  tagbert extract (DuckDB, 2 threads) takes {ref / cat2:.2f}x the time of osmium cat -f opl "
+              f"(2 threads) and {ref / best['tagbert extract, pyosmium reader']:.2f}x that of the pyosmium reader")
+    print(f"  outputs byte-identical: {identical}; peak memory (fresh process): DuckDB reader {rss['duckdb']:.0f} MB, "
+          f"pyosmium reader {rss['pyosmium']:.0f} MB (best of {args.repeat}; {os.cpu_count()} CPUs, "
+          f"load {load_before[0]:.2f} -> {load_after[0]:.2f})")
     print(json.dumps(result))
     return 0
 

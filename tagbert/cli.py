@@ -39,7 +39,10 @@ def cmd_extract(args) -> int:
     from .extract import extract
 
     check_output_file(args.output)
-    stats = extract(args.inputs, args.output, progress=not args.quiet)
+    if args.threads is not None:
+        _at_least(args.threads, 1, "--threads")
+    stats = extract(args.inputs, args.output, progress=not args.quiet, reader=args.reader, threads=args.threads,
+                    memory_limit=args.memory_limit, temp_directory=args.temp_dir)
     print(json.dumps(stats, indent=None if args.quiet else 2))
     return 0
 
@@ -197,6 +200,12 @@ def build_parser() -> argparse.ArgumentParser:
                    help=".osm.pbf, .osm or .osm.bz2 files; the word 'bundled' means the bundled extracts")
     p.add_argument("-o", "--output", required=True, help="output Parquet file")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar, one-line summary")
+    p.add_argument("--reader", choices=("auto", "duckdb", "pyosmium"), default="auto",
+                   help="auto (default): DuckDB for .osm.pbf inputs, pyosmium for other formats or if DuckDB fails")
+    p.add_argument("--threads", type=int, default=None, help="DuckDB reader threads (default: every core)")
+    p.add_argument("--memory-limit", default=None,
+                   help="DuckDB reader memory limit, e.g. 2GB (the default); beyond it the grouping spills to disk")
+    p.add_argument("--temp-dir", default=None, help="where the DuckDB reader spills (default: a temporary folder)")
     p.set_defaults(func=cmd_extract)
 
     p = sub.add_parser("tokenizer", help="train the WordPiece tokenizer on a tagsets Parquet")

@@ -165,8 +165,6 @@ def _progress_bar(enabled: bool):
 def _count_inputs(paths: list[Path], progress: bool) -> dict[Canonical, list[int]]:
     import osmium.osm
 
-    for p in paths:  # every input checked before the first one is read (a long run fails early)
-        _check_input_file(p)
     counts: dict[type, dict] = {osmium.osm.Node: {}, osmium.osm.Way: {}, osmium.osm.Relation: {}}
     count_file = _count_file if _fast_path_available() else _count_file_portable
     bar = _progress_bar(progress)
@@ -229,19 +227,68 @@ def input_names(table: pa.Table) -> list[str]:
 
 
 # -- public API -----------------------------------------------------------------------------------
-def extract_tagsets(inputs: Iterable[str | os.PathLike], *, progress: bool = False) -> pa.Table:
+READERS = ("auto", "duckdb", "pyosmium")
+
+
+def extract_tagsets(inputs: Iterable[str | os.PathLike], *, progress: bool = False, reader: str = "auto",
+                    threads: int | None = None, memory_limit: str | None = None,
+                    temp_directory: str | os.PathLike | None = None, report: dict | None = None) -> pa.Table:
     """Read every input (``bundled`` = the bundled extracts) and count its unique tagsets.
+
+    ``reader``: ``duckdb`` (PBF files only, :mod:`tagbert.extract_duckdb`: bounded memory, spills
+    to ``temp_directory``), ``pyosmium`` (every OSM format), or ``auto``: DuckDB when every input
+    is a PBF file and DuckDB is installed, pyosmium otherwise and whenever DuckDB fails on an
+    input (pyosmium's error then names the problem). Both give the same table. ``report``, if
+    given, receives ``reader``: the one that produced the table.
 
     Raises InputError (one line, naming the file) for a missing, empty, truncated, corrupt or
     wrong-format file, or one without any tagged object.
     """
+    if reader not in READERS:
+        raise InputError(f"unknown reader {reader!r} (one of: {', '.join(READERS)})")
     if isinstance(inputs, (str, os.PathLike)):
         inputs = [inputs]
     paths = expand_inputs(list(inputs))
     if not paths:
         raise InputError("no input files given")
+    for p in paths:  # every input checked before the first one is read (a long run fails early)
+        _check_input_file(p)
+    names = [p.name for p in paths]
+    if reader != "pyosmium":
+        table = _duckdb_table(paths, names, reader == "duckdb", progress=progress, threads=threads,
+                              memory_limit=memory_limit, temp_directory=temp_directory)
+        if table is not None:
+            if report is not None:
+                report["reader"] = "duckdb"
+            return table
     merged = _count_inputs(paths, progress)
-    return _table(merged, [p.name for p in paths])
+    if report is not None:
+        report["reader"] = "pyosmium"
+    return _table(merged, names)
+
+
+def _duckdb_table(paths: list[Path], names: list[str], required: bool, **kw) -> pa.Table | None:
+    """The DuckDB reader's table, or None where ``auto`` falls back to pyosmium."""
+    from . import extract_duckdb as ddb
+
+    not_pbf = [p for p in paths if not p.name.lower().endswith(".pbf")]
+    if not_pbf or not ddb.available():
+        if required:
+            why = (f"{not_pbf[0]}: the DuckDB reader reads .osm.pbf files only" if not_pbf else
+                   "the DuckDB reader needs the packages duckdb and duckdb-extension-spatial (pinned in pyproject.toml)")
+            raise InputError(why + "; use --reader pyosmium")
+        return None
+    import duckdb
+
+    kw["memory_limit"] = kw.get("memory_limit") or ddb.DEFAULT_MEMORY_LIMIT
+    try:
+        return ddb.count_tagsets(paths, SCHEMA.with_metadata(_metadata(names)), **kw)
+    except ddb.NoTaggedObjects as e:
+        raise InputError(f"{e.args[0]}: no tagged objects (no node, way or relation has a tag)") from None
+    except duckdb.Error:
+        if required:
+            raise
+        return None  # pyosmium reads it again and names the problem (or reads what DuckDB could not)
 
 
 def write_tagsets(table: pa.Table, path: str | os.PathLike) -> Path:
@@ -255,21 +302,26 @@ def write_tagsets(table: pa.Table, path: str | os.PathLike) -> Path:
     return path
 
 
-def extract(inputs: Iterable[str | os.PathLike], output: str | os.PathLike, *, progress: bool = True) -> dict:
-    """``extract_tagsets`` then ``write_tagsets``; returns JSON-able stats of the run."""
+def extract(inputs: Iterable[str | os.PathLike], output: str | os.PathLike, *, progress: bool = True,
+            **reader_options) -> dict:
+    """``extract_tagsets`` (``reader_options``: its ``reader``, ``threads``, ``memory_limit``,
+    ``temp_directory``) then ``write_tagsets``; returns JSON-able stats of the run, with the
+    reader that ran."""
     import pyarrow.compute as pc
 
     t0 = time.perf_counter()
     if isinstance(inputs, (str, os.PathLike)):
         inputs = [inputs]
     paths = expand_inputs(list(inputs))
-    table = extract_tagsets(paths, progress=progress)
+    used: dict = {}
+    table = extract_tagsets(paths, progress=progress, report=used, **reader_options)
     write_tagsets(table, output)
     seconds = time.perf_counter() - t0
     total = {name: int(pc.sum(table.column(name)).as_py() or 0) for name in ("count", "nodes", "ways", "relations")}
     objects = total["count"]
     return {
         "inputs": [str(p) for p in paths],
+        "reader": used["reader"],
         "objects": objects,
         "nodes": total["nodes"],
         "ways": total["ways"],

@@ -16,6 +16,7 @@ from osmium.osm import mutable
 
 import tagbert
 from tagbert import extract as ex
+from tagbert import extract_duckdb as ex_duckdb
 from tagbert.cli import main
 from tagbert.errors import InputError
 from tagbert.extract import (SCHEMA, extract, extract_tagsets, iter_tagsets, merge_tagsets, read_tagsets,
@@ -186,12 +187,58 @@ def test_write_read_roundtrip_and_determinism(both, helsinki_pbf, southeast_finl
 
 def test_progress_bar(helsinki_pbf, southeast_finland_pbf, tmp_path, capsys, monkeypatch):
     monkeypatch.setattr(ex, "_PROGRESS_DELAY", 1e6)
-    extract([helsinki_pbf], tmp_path / "t.parquet", progress=True)
+    extract([helsinki_pbf], tmp_path / "t.parquet", progress=True, reader="pyosmium")
     assert capsys.readouterr().err == ""  # a run shorter than the delay (2 s) shows no bar
     monkeypatch.setattr(ex, "_PROGRESS_DELAY", 0.0)
-    extract([helsinki_pbf, southeast_finland_pbf], tmp_path / "t.parquet", progress=True)
+    extract([helsinki_pbf, southeast_finland_pbf], tmp_path / "t.parquet", progress=True, reader="pyosmium")
     err = capsys.readouterr().err
     assert "[2/2] southeast-finland.osm.pbf" in err and "16.4k" in err
+
+
+# -- the DuckDB reader ------------------------------------------------------------------------------
+needs_duckdb = pytest.mark.skipif(not ex_duckdb.available(), reason="duckdb / duckdb-extension-spatial not installed")
+
+
+@needs_duckdb
+@pytest.mark.parametrize("names", [["helsinki.osm.pbf"], ["southeast-finland.osm.pbf"],
+                                   ["helsinki.osm.pbf", "southeast-finland.osm.pbf"]])
+def test_duckdb_reader_equals_pyosmium_reader(names, tmp_path):
+    from tagbert.io import bundled_osm_files
+
+    paths = [p for n in names for p in bundled_osm_files() if p.name == n]
+    used_d, used_p = {}, {}
+    d = extract_tagsets(paths, reader="duckdb", threads=1, memory_limit="256MB", report=used_d)
+    o = extract_tagsets(paths, reader="pyosmium", report=used_p)
+    assert used_d == {"reader": "duckdb"} and used_p == {"reader": "pyosmium"}
+    assert d.equals(o, check_metadata=True)  # schema, row order, counts per type and metadata
+    stats_d = extract(paths, tmp_path / "d.parquet", progress=False, reader="duckdb", threads=2)
+    stats_o = extract(paths, tmp_path / "o.parquet", progress=False, reader="pyosmium")
+    assert (tmp_path / "d.parquet").read_bytes() == (tmp_path / "o.parquet").read_bytes()
+    assert stats_d["reader"] == "duckdb" and stats_o["reader"] == "pyosmium"
+
+
+@needs_duckdb
+def test_auto_reader_picks_duckdb_for_pbf_and_pyosmium_otherwise(helsinki_pbf, tmp_path):
+    import osmium
+
+    used = {}
+    extract_tagsets([helsinki_pbf], report=used)
+    assert used["reader"] == "duckdb"
+    xml = tmp_path / "small.osm"
+    with osmium.SimpleWriter(str(xml)) as w:
+        w.add_node(osmium.osm.mutable.Node(id=1, location=(24.9, 60.2), tags={"highway": "crossing"}))
+    used = {}
+    t = extract_tagsets([xml], report=used)
+    assert used["reader"] == "pyosmium" and t.column("keys").to_pylist() == [["highway"]]
+    with pytest.raises(InputError, match="DuckDB reader reads .osm.pbf files only"):
+        extract_tagsets([xml], reader="duckdb")
+
+
+@needs_duckdb
+def test_duckdb_reader_spills_under_a_tiny_memory_limit(helsinki_pbf, tmp_path):
+    spill = tmp_path / "spill"
+    t = extract_tagsets([helsinki_pbf], reader="duckdb", threads=1, memory_limit="64MB", temp_directory=spill)
+    assert t.equals(extract_tagsets([helsinki_pbf], reader="pyosmium"), check_metadata=True)
 
 
 # -- merge ------------------------------------------------------------------------------------------

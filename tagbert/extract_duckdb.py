@@ -1,0 +1,124 @@
+"""The DuckDB reader of ``tagbert extract``: PBF files through DuckDB's spatial extension.
+
+``ST_ReadOSM`` decodes the PBF blocks in DuckDB's threads, and the unique tagsets are counted by a
+``GROUP BY`` on the key-sorted tag list inside DuckDB. Its hash aggregate runs under
+``memory_limit`` and spills to ``temp_directory`` when the unique tagsets do not fit, so a country
+or the planet does not need its unique tagsets in RAM, as the pyosmium reader's Python dict does.
+
+The result is the same table as the pyosmium reader's, value for value and in the same row order
+(``tests/test_extract.py`` compares them on every bundled file): canonical tag order by key, then
+value; rows by count descending, then by the (key, value) list. Strings compare by code point in
+both (DuckDB compares UTF-8 bytes, which orders like code points).
+
+The extension is the DuckDB-signed binary that the PyPI package ``duckdb-extension-spatial`` ships
+for the same DuckDB version (both pinned in ``pyproject.toml``). It is loaded from that package's
+folder with DuckDB's signature check on; unsigned extensions are never enabled, and nothing is
+downloaded. Only ``.osm.pbf`` files take this path (``ST_ReadOSM`` reads nothing else); any
+DuckDB error sends the caller back to the pyosmium reader, whose messages name the problem.
+"""
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+
+import pyarrow as pa
+
+__all__ = ["available", "extension_path", "count_tagsets", "DEFAULT_MEMORY_LIMIT", "DuckDBUnavailable", "NoTaggedObjects"]
+
+DEFAULT_MEMORY_LIMIT = "2GB"
+
+
+class DuckDBUnavailable(RuntimeError):
+    """DuckDB or its spatial extension is not installed in a usable version."""
+
+
+class NoTaggedObjects(Exception):
+    """A file has no tagged node, way or relation (``args[0]``: its path)."""
+
+
+def extension_path() -> Path:
+    """The signed spatial extension binary shipped by ``duckdb-extension-spatial`` for the installed
+    DuckDB version."""
+    try:
+        import duckdb
+        import duckdb_extension_spatial
+    except ImportError as e:
+        raise DuckDBUnavailable(f"{e.name} is not installed") from None
+    version = duckdb.__version__
+    path = Path(duckdb_extension_spatial.__file__).parent / "extensions" / f"v{version}" / "spatial.duckdb_extension"
+    if not path.is_file():
+        raise DuckDBUnavailable(f"duckdb-extension-spatial has no extension for DuckDB {version} "
+                                f"(install the pair pinned in pyproject.toml)")
+    return path
+
+
+def available() -> bool:
+    try:
+        extension_path()
+    except DuckDBUnavailable:
+        return False
+    return True
+
+
+def connect(*, threads: int | None = None, memory_limit: str = DEFAULT_MEMORY_LIMIT,
+            temp_directory: str | os.PathLike | None = None, progress: bool = False):
+    """A DuckDB connection with the spatial extension loaded, its signature checked."""
+    import duckdb
+
+    ext = extension_path()
+    config = {"threads": threads or os.cpu_count() or 1, "memory_limit": memory_limit,
+              "allow_unsigned_extensions": False, "autoinstall_known_extensions": False,
+              "autoload_known_extensions": False, "preserve_insertion_order": False}
+    if temp_directory is not None:
+        config["temp_directory"] = str(temp_directory)
+    con = duckdb.connect(config=config)
+    con.execute(f"SET enable_progress_bar = {'true' if progress else 'false'}")
+    con.execute(f"LOAD {_sql_string(ext)}")
+    return con
+
+
+def _sql_string(value: str | os.PathLike) -> str:
+    return "'" + str(value).replace("'", "''") + "'"
+
+
+def count_tagsets(paths: list[Path], schema: pa.Schema, *, threads: int | None = None,
+                  memory_limit: str = DEFAULT_MEMORY_LIMIT, temp_directory: str | os.PathLike | None = None,
+                  progress: bool = False) -> pa.Table:
+    """The tagsets table (``schema``, rows in the extract's order) of the PBF files ``paths``,
+    counted inside DuckDB. Raises ``duckdb.Error`` on unreadable input, and
+    :class:`DuckDBUnavailable` without DuckDB."""
+    own_tmp = temp_directory is None
+    tmp = Path(tempfile.mkdtemp(prefix="tagbert-duckdb-")) if own_tmp else Path(temp_directory)
+    try:
+        con = connect(threads=threads, memory_limit=memory_limit, temp_directory=tmp, progress=progress)
+        try:
+            for p in paths:  # a file without tagged objects is an error, as in the pyosmium reader
+                if con.execute(f"SELECT 1 FROM ST_ReadOSM({_sql_string(p)}) WHERE kind IN ('node', 'way', "
+                               f"'relation') AND cardinality(tags) > 0 LIMIT 1").fetchone() is None:
+                    raise NoTaggedObjects(p)
+            reads = " UNION ALL ".join(
+                f"SELECT kind, tags FROM ST_ReadOSM({_sql_string(p)}) "
+                f"WHERE kind IN ('node', 'way', 'relation') AND cardinality(tags) > 0" for p in paths)
+            query = f"""
+                WITH objects AS ({reads}),
+                grouped AS (
+                    SELECT list_sort(map_entries(tags)) AS tagset,
+                           count(*) FILTER (WHERE kind = 'node') AS nodes,
+                           count(*) FILTER (WHERE kind = 'way') AS ways,
+                           count(*) FILTER (WHERE kind = 'relation') AS relations
+                    FROM objects GROUP BY tagset)
+                SELECT list_transform(tagset, t -> t.key) AS keys,
+                       list_transform(tagset, t -> t.value) AS "values",
+                       (nodes + ways + relations)::BIGINT AS count,
+                       nodes::BIGINT AS nodes, ways::BIGINT AS ways, relations::BIGINT AS relations
+                FROM grouped ORDER BY count DESC, tagset ASC"""
+            table = con.execute(query).fetch_arrow_table()
+        finally:
+            con.close()
+    finally:
+        if own_tmp:
+            import shutil
+
+            shutil.rmtree(tmp, ignore_errors=True)
+    return pa.table([table.column(name).cast(schema.field(name).type) for name in schema.names], schema=schema)
