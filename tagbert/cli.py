@@ -47,6 +47,18 @@ def cmd_extract(args) -> int:
     return 0
 
 
+def cmd_merge(args) -> int:
+    from .extract import merge
+
+    check_output_file(args.output)
+    if args.threads is not None:
+        _at_least(args.threads, 1, "--threads")
+    stats = merge(args.parts, args.output, threads=args.threads, memory_limit=args.memory_limit,
+                  temp_directory=args.temp_dir)
+    print(json.dumps(stats, indent=None if args.quiet else 2))
+    return 0
+
+
 def cmd_tokenizer(args) -> int:
     from .tokenizer import train_tokenizer
 
@@ -207,6 +219,15 @@ def build_parser() -> argparse.ArgumentParser:
                    help="DuckDB reader memory limit, e.g. 2GB (the default); beyond it the grouping spills to disk")
     p.add_argument("--temp-dir", default=None, help="where the DuckDB reader spills (default: a temporary folder)")
     p.set_defaults(func=cmd_extract)
+
+    p = sub.add_parser("merge", help="sum per-region tagsets Parquet files into one, out of core (DuckDB)")
+    p.add_argument("parts", nargs="+", metavar="PART", help="tagsets Parquet files from 'tagbert extract'")
+    p.add_argument("-o", "--output", required=True, help="output Parquet file")
+    p.add_argument("--memory-limit", default=None, help="DuckDB memory limit, e.g. 2GB (the default); beyond it DuckDB spills")
+    p.add_argument("--threads", type=int, default=None, help="DuckDB threads (default: every core)")
+    p.add_argument("--temp-dir", default=None, help="where DuckDB spills (default: a temporary folder)")
+    p.add_argument("-q", "--quiet", action="store_true", help="one-line summary")
+    p.set_defaults(func=cmd_merge)
 
     p = sub.add_parser("tokenizer", help="train the WordPiece tokenizer on a tagsets Parquet")
     p.add_argument("tagsets", help="tagsets Parquet from 'tagbert extract'")

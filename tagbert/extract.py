@@ -421,3 +421,36 @@ def merge_tagsets(tables: Iterable[pa.Table]) -> pa.Table:
                     row[1] += w
                     row[2] += r
     return _table(merged, names)
+
+
+def merge(parts: Iterable[str | os.PathLike], output: str | os.PathLike, *, threads: int | None = None,
+          memory_limit: str | None = None, temp_directory: str | os.PathLike | None = None) -> dict:
+    """``tagbert merge``: sum tagsets Parquet files (per-region ``tagbert extract`` outputs) into
+    one, out of core in DuckDB (:func:`tagbert.extract_duckdb.merge_files`), written atomically.
+    Equals extracting every region's file at once, metadata included (input names in part order);
+    :func:`merge_tagsets` is the same in memory."""
+    import pyarrow.parquet as pq
+
+    t0 = time.perf_counter()
+    paths = [Path(p) for p in parts]
+    if not paths:
+        raise InputError("no parts given")
+    names: list[str] = []
+    for p in paths:  # every part checked (and its input names read) before the merge starts
+        check_input_file(p, "a tagsets Parquet")
+        try:
+            schema = pq.read_schema(p)
+        except Exception as e:  # noqa: BLE001  (pyarrow raises several types for a bad file)
+            raise InputError(f"{p}: not a readable Parquet file [{' '.join(str(e).split())}]") from None
+        _check_schema(schema, p)
+        names.extend(input_names(schema.empty_table()))
+    out_schema = SCHEMA.with_metadata(_metadata(names))
+    from . import extract_duckdb as ddb
+
+    output = Path(output)
+    with atomic_path(output) as tmp:
+        counts = ddb.merge_files(paths, tmp, out_schema, threads=threads,
+                                 memory_limit=memory_limit or ddb.DEFAULT_MEMORY_LIMIT, temp_directory=temp_directory)
+    seconds = time.perf_counter() - t0
+    return {"parts": [str(p) for p in paths], **counts, "output": str(output),
+            "seconds": round(seconds, 3)}

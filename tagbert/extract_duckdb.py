@@ -23,8 +23,9 @@ import tempfile
 from pathlib import Path
 
 import pyarrow as pa
+import pyarrow.compute  # noqa: F401  (pa.compute in merge_files)
 
-__all__ = ["available", "extension_path", "count_tagsets", "DEFAULT_MEMORY_LIMIT", "DuckDBUnavailable", "NoTaggedObjects"]
+__all__ = ["available", "extension_path", "count_tagsets", "merge_files", "DEFAULT_MEMORY_LIMIT", "DuckDBUnavailable", "NoTaggedObjects"]
 
 DEFAULT_MEMORY_LIMIT = "2GB"
 
@@ -122,3 +123,54 @@ def count_tagsets(paths: list[Path], schema: pa.Schema, *, threads: int | None =
 
             shutil.rmtree(tmp, ignore_errors=True)
     return pa.table([table.column(name).cast(schema.field(name).type) for name in schema.names], schema=schema)
+
+
+def merge_files(paths: list[Path], out: Path, schema: pa.Schema, *, threads: int | None = None,
+                memory_limit: str = DEFAULT_MEMORY_LIMIT, temp_directory: str | os.PathLike | None = None,
+                batch_rows: int = 1 << 16) -> dict:
+    """Merge tagsets Parquet files (``tagbert extract`` outputs) into ``out`` out of core: DuckDB
+    groups by the canonical tag list and sorts in the extract's order under ``memory_limit``
+    (spilling to ``temp_directory``), and the rows stream into ``out`` in batches of
+    ``batch_rows``, so neither the parts nor the result need to fit in memory. ``schema`` carries
+    the output's metadata. Returns the row and object counts."""
+    import duckdb
+    import pyarrow.parquet as pq
+
+    own_tmp = temp_directory is None
+    tmp = Path(tempfile.mkdtemp(prefix="tagbert-duckdb-")) if own_tmp else Path(temp_directory)
+    config = {"threads": threads or os.cpu_count() or 1, "memory_limit": memory_limit,
+              "temp_directory": str(tmp), "allow_unsigned_extensions": False,
+              "autoinstall_known_extensions": False, "autoload_known_extensions": False}
+    files = "[" + ", ".join(_sql_string(p) for p in paths) + "]"
+    query = f"""
+        WITH parts AS (
+            SELECT list_sort(list_zip(keys, "values")) AS tagset, nodes, ways, relations
+            FROM read_parquet({files})),
+        grouped AS (
+            SELECT tagset, sum(nodes)::BIGINT AS nodes, sum(ways)::BIGINT AS ways,
+                   sum(relations)::BIGINT AS relations
+            FROM parts GROUP BY tagset)
+        SELECT list_transform(tagset, t -> t[1]) AS keys, list_transform(tagset, t -> t[2]) AS "values",
+               (nodes + ways + relations)::BIGINT AS count, nodes, ways, relations
+        FROM grouped ORDER BY count DESC, tagset ASC"""
+    rows = objects = 0
+    try:
+        con = duckdb.connect(config=config)
+        con.execute("SET enable_progress_bar = false")
+        try:
+            reader = con.execute(query).fetch_record_batch(batch_rows)
+            with pq.ParquetWriter(out, schema, compression="zstd") as writer:
+                for batch in reader:
+                    table = pa.Table.from_batches([batch])
+                    table = pa.table([table.column(n).cast(schema.field(n).type) for n in schema.names], schema=schema)
+                    writer.write_table(table)
+                    rows += table.num_rows
+                    objects += pa.compute.sum(table.column("count")).as_py() or 0
+        finally:
+            con.close()
+    finally:
+        if own_tmp:
+            import shutil
+
+            shutil.rmtree(tmp, ignore_errors=True)
+    return {"unique_tagsets": rows, "objects": objects}

@@ -242,6 +242,38 @@ def test_duckdb_reader_spills_under_a_tiny_memory_limit(helsinki_pbf, tmp_path):
 
 
 # -- merge ------------------------------------------------------------------------------------------
+def test_merge_command_equals_joint_extraction(helsinki_pbf, southeast_finland_pbf, tmp_path, capsys):
+    a, b = tmp_path / "a.parquet", tmp_path / "b.parquet"
+    extract([helsinki_pbf], a, progress=False)
+    extract([southeast_finland_pbf], b, progress=False)
+    # split the Helsinki part further, so one tagset occurs in several parts and counts add up
+    t = pq.read_table(a)
+    pq.write_table(t.slice(0, 4000), tmp_path / "a1.parquet")
+    pq.write_table(t.slice(3000), tmp_path / "a2.parquet")
+    out = tmp_path / "merged.parquet"
+    assert main(["merge", str(a), str(b), "-o", str(out), "--memory-limit", "128MB", "--threads", "1", "-q"]) == 0
+    stats = json.loads(capsys.readouterr().out)
+    joint = extract_tagsets([helsinki_pbf, southeast_finland_pbf], reader="pyosmium")
+    assert read_tagsets(out).equals(joint, check_metadata=True)
+    assert stats["unique_tagsets"] == joint.num_rows and stats["objects"] == sum(joint.column("count").to_pylist())
+    # overlapping parts: the doubled rows count twice, exactly as merge_tagsets (in memory) says
+    out2 = tmp_path / "merged2.parquet"
+    assert main(["merge", str(tmp_path / "a1.parquet"), str(tmp_path / "a2.parquet"), "-o", str(out2), "-q"]) == 0
+    capsys.readouterr()
+    expected = merge_tagsets([pq.read_table(tmp_path / "a1.parquet"), pq.read_table(tmp_path / "a2.parquet")])
+    assert read_tagsets(out2).equals(expected)
+    assert sorted(p.name for p in tmp_path.iterdir() if p.name.startswith("merged")) == ["merged.parquet",
+                                                                                      "merged2.parquet"]
+
+
+def test_merge_command_errors(tmp_path, capsys):
+    (tmp_path / "x.parquet").write_text("not parquet")
+    assert main(["merge", str(tmp_path / "x.parquet"), "-o", str(tmp_path / "m.parquet")]) != 0
+    assert "not a readable Parquet file" in capsys.readouterr().err
+    assert main(["merge", str(tmp_path / "none.parquet"), "-o", str(tmp_path / "m.parquet")]) != 0
+    assert "no such file" in capsys.readouterr().err
+    assert not (tmp_path / "m.parquet").exists()
+
 def test_merge_equals_joint_extraction(helsinki, southeast, both):
     merged = merge_tagsets([helsinki, southeast])
     assert merged.equals(both, check_metadata=True)
