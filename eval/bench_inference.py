@@ -58,15 +58,13 @@ def main() -> int:
     import random
 
     import torch
-    import transformers
     from sentence_transformers import SentenceTransformer
 
     from tagbert.extract import extract_tagsets, iter_tagsets, read_tagsets
-    from tagbert.model import load_model
+    from tagbert.model import load_model, quiet_transformers
     from tagbert.tags import serialize
 
-    transformers.logging.set_verbosity_error()
-    transformers.utils.logging.disable_progress_bar()
+    quiet_transformers()
     table = read_tagsets(args.tagsets) if args.tagsets else extract_tagsets(["bundled"])
     texts = [serialize(ts) for ts, _ in iter_tagsets(table) if len(ts)]
     random.Random(0).shuffle(texts)

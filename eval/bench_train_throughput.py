@@ -42,14 +42,12 @@ def main() -> int:
     args = ap.parse_args()
 
     import torch
-    import transformers
 
     from tagbert.config import load_config
-    from tagbert.model import build_model
+    from tagbert.model import build_model, quiet_transformers
     from tagbert.training import build_loss, load_split, run_files
 
-    transformers.logging.set_verbosity_error()
-    transformers.utils.logging.disable_progress_bar()
+    quiet_transformers()
     cfg = load_config(args.config)
     batch = args.batch or cfg.train.batch_size
     paths = run_files(cfg)

@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import InputError, TagParseError
-from .tags import Tagset, parse, parse_json, serialize
+from .tags import Tagset, parse, parse_json, serialize_each
 
 def default_model_path() -> Path:
     """``$TAGBERT_MODEL``, else the shipped tagbert-base."""
@@ -53,7 +53,7 @@ class Embedder:
     """A loaded model plus the bookkeeping ``tagbert embed`` needs."""
 
     def __init__(self, model_path: str | Path | None = None, device: str | None = None, model=None):
-        from .model import load_model
+        from .model import load_model, quiet_transformers
 
         from .pretrained import resolve_model
 
@@ -62,10 +62,7 @@ class Embedder:
             if not self.path.exists():
                 raise InputError(f"no model at {self.path}: use --model tagbert-base, train one with "
                                  f"./scripts/quickstart.sh, or pass --model PATH / set TAGBERT_MODEL")
-            import transformers
-
-            transformers.logging.set_verbosity_error()
-            transformers.utils.logging.disable_progress_bar()
+            quiet_transformers()
             model = load_model(self.path, device=device)
         self.model = model
         self.tokenizer = model.tokenizer
@@ -76,7 +73,7 @@ class Embedder:
         return int(self.model.get_sentence_embedding_dimension())
 
     def texts(self, tagsets: Iterable[Tagset | str | dict]) -> list[str]:
-        return [serialize(Tagset.coerce(t)) for t in tagsets]
+        return serialize_each(tagsets)
 
     def dropped_tags(self, text: str) -> int:
         """How many tags of ``text`` the model's maximum length cuts off (0 when it fits)."""

@@ -19,7 +19,7 @@ from pathlib import Path
 import torch
 from torch import Tensor, nn
 
-from .tags import Tagset, serialize
+from .tags import Tagset, serialize_each
 
 
 class TagEncoder(nn.Module):
@@ -34,12 +34,9 @@ class TagEncoder(nn.Module):
     @classmethod
     def from_pretrained(cls, path: str | Path = "tagbert-base", *, freeze: bool = True,
                         device: str | torch.device | None = None):
-        from .model import load_model
+        from .model import load_model, quiet_transformers
 
-        import transformers
-
-        transformers.logging.set_verbosity_error()
-        transformers.utils.logging.disable_progress_bar()
+        quiet_transformers()
         enc = cls(load_model(path, device="cpu"), freeze=freeze)
         return enc.to(device) if device is not None else enc
 
@@ -88,7 +85,7 @@ class TagEncoder(nn.Module):
 
     # -- tokenising and encoding -------------------------------------------------------------------
     def texts(self, tagsets: Sequence[str | Mapping[str, str] | Tagset]) -> list[str]:
-        return [serialize(Tagset.coerce(t)) for t in tagsets]
+        return serialize_each(tagsets)
 
     def tokenize(self, tagsets: Sequence[str | Mapping[str, str] | Tagset]) -> dict[str, Tensor]:
         """CPU tensors ``input_ids`` and ``attention_mask`` (padded to the longest, truncated to the

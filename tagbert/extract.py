@@ -90,9 +90,22 @@ def _describe_osmium_error(path: Path, err: BaseException) -> str:
     return f"{path}: {problem} [{msg}]"
 
 
-def _count_file(path: Path, by_type: dict, bar) -> int:
-    """Count the tagsets of one file into ``by_type`` (object class -> {canonical: count}).
-    Returns the number of tagged objects read."""
+def _fast_tags(o) -> tuple:
+    """An object's tags, sorted, fetched from the C++ object with C-level iteration (map over
+    tags_next) instead of the Python TagIterator, which is ~3x slower; each tag is an osmium Tag
+    namedtuple (a (key, value) tuple)."""
+    c = o._pyosmium_data
+    return tuple(sorted(map(c.tags_next, repeat(c.tags_begin(), c.tags_size()))))
+
+
+def _portable_tags(o) -> tuple:
+    """The same through pyosmium's public API only (slower)."""
+    return tuple(sorted((t.k, t.v) for t in o.tags))
+
+
+def _count_file(path: Path, by_type: dict, bar, tags_of=_fast_tags) -> int:
+    """Count the tagsets of one file into ``by_type`` (object class -> {canonical: count}), with
+    ``tags_of(object)`` giving the canonical tags. Returns the number of tagged objects read."""
     import osmium
     from osmium.filter import EmptyTagFilter
 
@@ -101,12 +114,8 @@ def _count_file(path: Path, by_type: dict, bar) -> int:
     n = 0
     mask = _PROGRESS_EVERY - 1
     try:
-        # Hot loop: one iteration per tagged object. The tags are fetched from the C++ object with
-        # C-level iteration (map over tags_next) instead of the Python TagIterator, which is ~3x
-        # slower; each tag is an osmium Tag namedtuple (a (key, value) tuple).
-        for n, o in enumerate(fp, 1):
-            c = o._pyosmium_data
-            key = tuple(sorted(map(c.tags_next, repeat(c.tags_begin(), c.tags_size()))))
+        for n, o in enumerate(fp, 1):  # hot loop: one iteration per tagged object
+            key = tags_of(o)
             d = by_type[type(o)]
             d[key] = d.get(key, 0) + 1
             if not n & mask:
@@ -131,28 +140,6 @@ def _fast_path_available() -> bool:
                for a in ("tags_begin", "tags_next", "tags_size"))
 
 
-def _count_file_portable(path: Path, by_type: dict, bar) -> int:
-    """Same as ``_count_file`` through pyosmium's public API only (slower)."""
-    import osmium
-    from osmium.filter import EmptyTagFilter
-
-    entities = osmium.osm.NODE | osmium.osm.WAY | osmium.osm.RELATION
-    fp = osmium.FileProcessor(str(path), entities).with_filter(EmptyTagFilter())
-    n = 0
-    mask = _PROGRESS_EVERY - 1
-    try:
-        for n, o in enumerate(fp, 1):
-            key = tuple(sorted((t.k, t.v) for t in o.tags))
-            d = by_type[type(o)]
-            d[key] = d.get(key, 0) + 1
-            if not n & mask:
-                bar.update(_PROGRESS_EVERY)
-    except (RuntimeError, OSError, ValueError) as e:
-        raise InputError(_describe_osmium_error(path, e)) from None
-    bar.update(n & mask)
-    return n
-
-
 def _progress_bar(enabled: bool):
     """A bar over tagged objects (their total is unknown until the end). A run that ends or fails
     within ``_PROGRESS_DELAY`` seconds prints no bar at all."""
@@ -166,7 +153,7 @@ def _count_inputs(paths: list[Path], progress: bool) -> dict[Canonical, list[int
     import osmium.osm
 
     counts: dict[type, dict] = {osmium.osm.Node: {}, osmium.osm.Way: {}, osmium.osm.Relation: {}}
-    count_file = _count_file if _fast_path_available() else _count_file_portable
+    tags_of = _fast_tags if _fast_path_available() else _portable_tags
     bar = _progress_bar(progress)
     gc_was_enabled = gc.isenabled()
     gc.disable()  # the loop makes no reference cycles; the collector's passes cost ~5% of the time
@@ -174,7 +161,7 @@ def _count_inputs(paths: list[Path], progress: bool) -> dict[Canonical, list[int
         for i, path in enumerate(paths, 1):
             bar.set_description(f"[{i}/{len(paths)}] {path.name}" if len(paths) > 1 else path.name,
                                 refresh=False)
-            if count_file(path, counts, bar) == 0:
+            if _count_file(path, counts, bar, tags_of) == 0:
                 raise InputError(f"{path}: no tagged objects (no node, way or relation has a tag)")
     except BaseException:
         bar.leave = False  # erase the bar: the error message is the only line left on the terminal

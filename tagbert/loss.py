@@ -31,8 +31,7 @@ from sentence_transformers.sentence_transformer.losses import (
 )
 from sentence_transformers.util import all_gather, all_gather_with_grad, cos_sim
 
-NO_GROUP = -1
-"""Group id of a hard negative that is no real group; it never equals any group."""
+from .pairs import NO_GROUP  # the pair dataset's "no real group" id
 
 __all__ = ["NO_GROUP", "group_masked_infonce", "symmetric_group_masked_infonce", "GroupMaskedMNRL",
            "CachedGroupMaskedMNRL", "to_loss_dataset"]

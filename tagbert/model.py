@@ -16,6 +16,14 @@ from .checks import check_input_file
 from .errors import InputError
 
 
+def quiet_transformers() -> None:
+    """Silence transformers' warnings and download bars (tagbert loads local folders only)."""
+    import transformers
+
+    transformers.logging.set_verbosity_error()
+    transformers.utils.logging.disable_progress_bar()
+
+
 def save_initial_model(tokenizer_dir: str | Path, cfg: ModelConfig | None, folder: str | Path, *,
                        seed: int = 0) -> Path:
     """Write a randomly initialised BERT (hidden ``cfg.hidden_size``) and the tokenizer of

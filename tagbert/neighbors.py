@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import InputError
+from .evaluation.metrics import unit
 from .tags import Tagset, parse, serialize
 
 FORMAT = 1
@@ -128,12 +129,6 @@ def _embedder(model: str, texts: list[str], progress: bool = False):
     return m.embed
 
 
-def _unit(x: np.ndarray) -> np.ndarray:
-    x = np.asarray(x, dtype=np.float32)
-    n = np.linalg.norm(x, axis=1, keepdims=True)
-    return np.ascontiguousarray(x / np.where(n > 0, n, 1.0))
-
-
 @dataclass
 class NeighborIndex:
     """An embedded corpus and its faiss index (see the module doc)."""
@@ -166,7 +161,7 @@ class NeighborIndex:
 
     def search(self, query_embeddings: np.ndarray, k: int = 10) -> list[list[tuple[float, str]]]:
         """For each query row, the ``k`` nearest corpus texts by cosine, best first."""
-        d, i = self.index.search(_unit(query_embeddings), min(k, len(self.texts)))
+        d, i = self.index.search(unit(query_embeddings), min(k, len(self.texts)))
         return [[(float(s), self.texts[j]) for s, j in zip(dr, ir) if j >= 0] for dr, ir in zip(d, i)]
 
 
@@ -181,7 +176,7 @@ def build_index(corpus: str | os.PathLike | None, model: str, out_dir: str | os.
 
     texts = _corpus_texts(corpus)
     embed = embed or _embedder(model, texts, progress)
-    emb = _unit(embed(texts))
+    emb = unit(embed(texts))
     index = faiss.IndexFlatIP(emb.shape[1])
     index.add(emb)
     meta = {"format": FORMAT, "model": str(model), "model_fingerprint": model_fingerprint(model),

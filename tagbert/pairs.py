@@ -14,8 +14,6 @@ per group: ``group_id``, ``relevant`` text, ``members``, ``occurrences``, ``spli
 """
 from __future__ import annotations
 
-import bisect
-import hashlib
 import json
 import random
 import re
@@ -27,9 +25,13 @@ from .config import PairsConfig
 from .errors import InputError
 from .io import atomic_path
 from .relevance import KeyMatcher
+from .splits import in_share
 from .tags import Tagset, serialize
 
 SPLITS = ("train", "validation")
+NO_GROUP = -1
+"""Group id of a hard negative whose edited tagset is no real group (it never equals a group id);
+``tagbert.loss`` masks by it."""
 
 # Keys an HD map reads most (road class, lanes and their directions, speed, turn lanes, surface,
 # junctions, access, structures, cycle and foot infrastructure, width) and the keys that say what a
@@ -48,8 +50,7 @@ _NUMBER = re.compile(r"^(-?\d+(?:\.\d+)?)(\s*(?:mph|km/h|knots|m|ft|t|%))?$")
 
 def _split_of(canonical_text: str, val_fraction: float, seed: int) -> str:
     """Stable split by a hash of the group's relevant tags: adding data never moves a group."""
-    h = hashlib.blake2b(f"{seed}:{canonical_text}".encode(), digest_size=8).digest()
-    return "validation" if int.from_bytes(h, "big") / 2**64 < val_fraction else "train"
+    return "validation" if in_share(canonical_text, val_fraction, seed) else "train"
 
 
 @dataclass
@@ -86,7 +87,8 @@ def group_tagsets(tagsets: list[tuple[Tagset, int]], matcher: KeyMatcher, *,
 
 
 class _WeightedChoice:
-    """Frequency-weighted choice among values (cumulative weights, bisect)."""
+    """Frequency-weighted choice among values (``random.choices`` on cumulative weights, built
+    once), avoiding one value."""
 
     def __init__(self, counts: dict[str, int]):
         self.values = sorted(counts)
@@ -99,7 +101,7 @@ class _WeightedChoice:
         if not self.values or (len(self.values) == 1 and self.values[0] == exclude):
             return None
         for _ in range(tries):
-            v = self.values[bisect.bisect_right(self.cum, rng.random() * self.cum[-1])]
+            [v] = rng.choices(self.values, cum_weights=self.cum)
             if v != exclude:
                 return v
         others = [v for v in self.values if v != exclude]
@@ -202,7 +204,7 @@ class PairSampler:
             neg = self.one_edit(anchor)
             if neg is None:
                 return None
-            gid = self.known_groups.get(self.matcher.relevant_subset(neg).canonical, -1)
+            gid = self.known_groups.get(self.matcher.relevant_subset(neg).canonical, NO_GROUP)
             if gid not in self.forbidden:  # never leak the other split's groups into this one
                 return neg, gid
         return None

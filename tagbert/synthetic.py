@@ -77,7 +77,6 @@ process.
 from __future__ import annotations
 
 import gzip
-import hashlib
 import itertools
 import json
 import math
@@ -89,6 +88,7 @@ from importlib import resources
 from pathlib import Path
 
 from .relevance import KeyMatcher
+from .splits import in_share
 from .tags import Tagset
 
 DATA_FILE = "presets.json.gz"
@@ -233,12 +233,7 @@ def heldout_presets(presets: Iterable[Preset], fraction: float, seed: int = 0) -
     never moves another one."""
     if not 0.0 <= fraction <= 1.0:
         raise ValueError(f"fraction must be in [0, 1], got {fraction}")
-    out = set()
-    for preset in presets:
-        h = hashlib.blake2b(f"{seed}:{preset.id}".encode(), digest_size=8).digest()
-        if int.from_bytes(h, "big") / 2**64 < fraction:
-            out.add(preset.id)
-    return out
+    return {preset.id for preset in presets if in_share(preset.id, fraction, seed)}
 
 
 class PresetSampler:

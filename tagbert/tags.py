@@ -157,6 +157,12 @@ def serialize(tags: TagsLike, *, sort: bool = False, rng: random.Random | None =
     return ";".join(f"{_escape_key(k)}={_escape_value(v)}" for k, v in items)
 
 
+
+def serialize_each(tagsets: Iterable[TagsLike]) -> list[str]:
+    """Every tagset (a ``Tagset``, a tag string or a mapping) as the text the model reads."""
+    return [serialize(t) for t in tagsets]
+
+
 def _split_unescaped(text: str, sep: str, maxsplit: int = -1) -> list[str]:
     """Split on ``sep`` where it is not preceded by an escaping backslash; escapes are kept."""
     parts, cur, i, n = [], [], 0, len(text)

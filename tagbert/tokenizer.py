@@ -31,7 +31,6 @@ Design choices (each serves "small meaningful edits move the embedding, names do
 """
 from __future__ import annotations
 
-import hashlib
 import heapq
 import json
 import random
@@ -42,6 +41,7 @@ from pathlib import Path
 from .config import TokenizerConfig
 from .errors import InputError
 from .io import atomic_path
+from .splits import in_share
 from .tags import serialize
 
 # pieces, in order of preference: a whole key with its '=' at the start of a tag; a run of letters;
@@ -58,12 +58,6 @@ NUMERIC_TAG_PATTERN = r"(?:^|(?<=;))[^=;\s]+=(?:-?\d+(?:\.\d+)?|yes|no)(?=;|$)|"
 _PATTERNS = {"none": PRE_TOKEN_PATTERN, "numbers": NUMERIC_TAG_PATTERN, "all": WHOLE_TAG_PATTERN}
 SPECIAL_TOKENS = ["[PAD]", "[UNK]", "[CLS]", "[SEP]", "[MASK]"]
 CONTINUING_PREFIX = "##"
-
-
-def _heldout(text: str, fraction: float, seed: int) -> bool:
-    """Stable, order-free assignment of a tagset to the held-out share."""
-    h = hashlib.blake2b(f"{seed}:{text}".encode(), digest_size=8).digest()
-    return int.from_bytes(h, "big") / 2**64 < fraction
 
 
 def build_tokenizer_model(whole_tags: str = "none"):
@@ -110,7 +104,7 @@ def train_tokenizer(tagsets_path: str | Path, out_dir: str | Path, cfg: Tokenize
     heldout_sources = []
     for ts, src in zip(tagsets, sources):
         text = serialize(ts, sort=True)
-        if _heldout(text, cfg.heldout_fraction, cfg.seed):
+        if in_share(text, cfg.heldout_fraction, cfg.seed):
             heldout.append((ts, text))
             heldout_sources.append(src)
         else:

@@ -97,37 +97,6 @@ def _require_inputs(paths: dict[str, Path]) -> None:
             raise InputError(f"{paths[what]}: no {need} in it; run 'tagbert prepare --config CONFIG' first")
 
 
-def plot_losses(log_rows: list[dict], out: Path, ln_batch: float | None = None) -> Path | None:
-    """Training and validation loss against optimizer step, as a PNG."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    train = [(r["step"], r["loss"]) for r in log_rows if "loss" in r]
-    val = [(r["step"], r["eval_loss"]) for r in log_rows if "eval_loss" in r]
-    if not train and not val:
-        return None
-    fig, ax = plt.subplots(figsize=(6.4, 4.0), dpi=110)
-    if train:
-        ax.plot(*zip(*train), label="training loss", color="tab:blue")
-    if val:
-        ax.plot(*zip(*val), "o-", label="validation loss (held-out groups)", color="tab:orange")
-    if ln_batch:
-        ax.axhline(ln_batch, ls="--", color="grey", lw=1, label=f"chance: ln(candidates) = {ln_batch:.2f}")
-    ax.set_xlabel("optimizer step")
-    ax.set_ylabel("group-masked InfoNCE loss")
-    ax.set_title("tagbert pretraining")
-    ax.grid(alpha=0.3)
-    ax.legend()
-    fig.tight_layout()
-    from .io import save_figure
-
-    save_figure(fig, out)
-    plt.close(fig)
-    return out
-
-
 def _log_callback(log_path: Path, is_main: bool):
     from transformers import TrainerCallback
 
@@ -173,11 +142,10 @@ def per_device_batch(t, world: int) -> int:
 def pretrain(cfg: RunConfig, *, resume: bool = False, progress: bool = True) -> Path:
     """Train per ``cfg`` and write the final model folder; return its path."""
     import torch
-    import transformers
     from accelerate import PartialState
     from sentence_transformers import SentenceTransformerTrainer, SentenceTransformerTrainingArguments
 
-    from .model import build_model, model_from_folder, save_initial_model
+    from .model import build_model, model_from_folder, quiet_transformers, save_initial_model
 
     state = PartialState(cpu=not torch.cuda.is_available())  # else torchrun on CPUs looks single-process
     world, is_main = state.num_processes, state.is_main_process
@@ -212,8 +180,7 @@ def pretrain(cfg: RunConfig, *, resume: bool = False, progress: bool = True) -> 
             _truncate_log(paths["log"], step)
             print(f"[tagbert] resuming from {ckpt} at step {step}", file=sys.stderr)
     state.wait_for_everyone()
-    transformers.logging.set_verbosity_error()
-    transformers.utils.logging.disable_progress_bar()
+    quiet_transformers()
     if not progress:  # --no-progress: no bar at all, the datasets library's ones included (logs to files)
         import datasets
 
@@ -271,6 +238,7 @@ def _final_eval(trainer) -> dict:
 def _write_outputs(model, trainer, cfg: RunConfig, paths: dict[str, Path], seconds: float, final_eval: dict,
                    world: int) -> None:
     """Loss plot, results.json (losses, held-out triplets, probe panel) and the model folder."""
+    from .evaluation.figures import plot_losses
     from .evaluation.probes import quick_probes
     from .evaluation.triplets import heldout_triplets
     from .io import atomic_path, read_jsonl, write_text

@@ -640,7 +640,7 @@ def test_readers_ignore_hidden_leftovers(tmp_path, untrained_model):
 def test_eval_reads_a_training_log_cut_by_a_kill(tmp_path):
     """train_log.jsonl is appended line by line; a run killed mid-append leaves a partial last
     line. The loss figure of ``tagbert eval`` skips it instead of failing."""
-    from tagbert.evaluation.benchmark import plot_loss
+    from tagbert.evaluation.figures import plot_loss
 
     log = tmp_path / "train_log.jsonl"
     log.write_text('{"step": 1, "loss": 3.0}\n{"step": 2, "loss": 2.5, "eval_loss": 2.7}\n{"step": 3, "lo')

@@ -123,7 +123,7 @@ def test_matches_an_independent_libosmium_count(helsinki_pbf, helsinki):
 
 def test_public_api_fallback_gives_the_same_table(helsinki_pbf, helsinki, monkeypatch):
     monkeypatch.setattr(ex, "_fast_path_available", lambda: False)
-    assert extract_tagsets([helsinki_pbf]).equals(helsinki, check_metadata=True)
+    assert extract_tagsets([helsinki_pbf], reader="pyosmium").equals(helsinki, check_metadata=True)
 
 
 # -- format -----------------------------------------------------------------------------------------

@@ -29,10 +29,11 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
-from ..io import read_jsonl, save_figure, write_text
+from ..io import write_text
 from ..relevance import KeyMatcher
 from ..tags import Tagset, parse, serialize
-from .edits import IRRELEVANT_EDITS, MEANINGFUL_EDITS, edit_rng
+from .edits import IRRELEVANT_EDITS, MEANINGFUL_EDITS, ROAD_CLASSES, edit_rng
+from .figures import plot_heatmap, plot_loss, plot_pca, slugs_for
 from .generalisation import build_generalisation, generalisation_rows, generalisation_scores
 from .metrics import knn, neighbor_shares, paired_cosine, primary_feature, retrieval_metrics, unit
 from .models import CachedEmbed, EvalModel, resolve_models
@@ -250,8 +251,6 @@ def neighbor_scores(embed, tagsets: list[Tagset], k: int = 10, matcher: KeyMatch
 
 
 # -- linear probes --------------------------------------------------------------------------------
-ROADS = ("motorway", "trunk", "primary", "secondary", "tertiary", "unclassified", "residential", "service",
-         "living_street")
 PATHS = ("footway", "cycleway", "path", "crossing", "pedestrian", "steps")
 
 
@@ -262,7 +261,7 @@ def probe_labels(ts: Tagset) -> dict[str, str | None]:
         crossing = "crossing" if (hw == "crossing" or ts.get("footway") == "crossing"
                                   or ts.get("cycleway") == "crossing" or "crossing" in ts) else "not_crossing"
     return {
-        "road_class": hw if hw in ROADS else None,
+        "road_class": hw if hw in ROAD_CLASSES else None,
         "oneway": ts.get("oneway") if hw is not None and ts.get("oneway") in ("yes", "no") else None,
         "lanes": ts.get("lanes") if ts.get("lanes") in ("1", "2", "3", "4", "5", "6") else None,
         "crossing": crossing,
@@ -309,96 +308,6 @@ def read_panel(path: str | Path | None = None) -> list[str]:
         return list(DEFAULT_PANEL)
     return [serialize(parse(line)) for line in p.read_text(encoding="utf-8").splitlines()
             if line.strip() and not line.lstrip().startswith("#")]
-
-
-def _slug(name: str) -> str:
-    """A file-name part from a model name: letters, digits, ``-`` and ``_`` only (no ``/``,
-    ``..``, separators or drive letters), at most 80 characters, never empty."""
-    slug = "".join(c if c.isalnum() or c in "-_" else "_" for c in name)[:80]
-    return slug or "model"
-
-
-def _slugs(names: list[str]) -> dict[str, str]:
-    """One distinct slug per model name (two names with the same slug would overwrite each
-    other's figures): the second ``a_b`` becomes ``a_b-2``."""
-    out: dict[str, str] = {}
-    used: set[str] = set()
-    for name in names:
-        base = slug = _slug(name)
-        i = 2
-        while slug in used:
-            slug, i = f"{base}-{i}", i + 1
-        used.add(slug)
-        out[name] = slug
-    return out
-
-
-def plot_heatmap(embed, panel: list[str], path: Path, title: str) -> Path:
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    e = unit(embed(panel))
-    sim = e @ e.T
-    fig, ax = plt.subplots(figsize=(1.0 + 0.55 * len(panel), 0.6 + 0.5 * len(panel)))
-    im = ax.imshow(sim, vmin=-1, vmax=1, cmap="RdBu_r")
-    ax.set_xticks(range(len(panel)), [t[:38] for t in panel], rotation=60, ha="right", fontsize=7)
-    ax.set_yticks(range(len(panel)), [t[:38] for t in panel], fontsize=7)
-    for i in range(len(panel)):
-        for j in range(len(panel)):
-            ax.text(j, i, f"{sim[i, j]:.2f}", ha="center", va="center", fontsize=5)
-    fig.colorbar(im, ax=ax, shrink=0.7)
-    ax.set_title(f"cosine similarity: {title}", fontsize=9)
-    fig.tight_layout()
-    save_figure(fig, path, dpi=110)
-    plt.close(fig)
-    return path
-
-
-def plot_pca(embed, tagsets: list[Tagset], path: Path, title: str, top: int = 8) -> Path:
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from sklearn.decomposition import PCA
-
-    e = unit(embed([serialize(t) for t in tagsets]))
-    xy = PCA(n_components=2, svd_solver="randomized", random_state=0).fit_transform(e)
-    keys = [(p[0] if p else "other") for p in map(primary_feature, tagsets)]
-    common = [k for k, _ in sorted(((k, keys.count(k)) for k in set(keys)), key=lambda kv: -kv[1])[:top]]
-    fig, ax = plt.subplots(figsize=(6, 5))
-    for k in common + ["other"]:
-        m = np.array([(kk == k) if k != "other" else (kk not in common) for kk in keys])
-        if m.any():
-            ax.scatter(xy[m, 0], xy[m, 1], s=3, alpha=0.5, label=k)
-    ax.legend(markerscale=4, fontsize=7)
-    ax.set_title(f"PCA of embeddings by primary key: {title}", fontsize=9)
-    fig.tight_layout()
-    save_figure(fig, path, dpi=110)
-    plt.close(fig)
-    return path
-
-
-def plot_loss(log: Path, path: Path, title: str) -> Path | None:
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    rows = read_jsonl(log)  # a line cut off by a killed run is skipped
-    tr = [(r["step"], r["loss"]) for r in rows if "loss" in r and "step" in r]
-    ev = [(r["step"], r["eval_loss"]) for r in rows if "eval_loss" in r and "step" in r]
-    if not tr and not ev:
-        return None
-    fig, ax = plt.subplots(figsize=(6, 4))
-    for pts, lab in ((tr, "train"), (ev, "validation")):
-        if pts:
-            ax.plot(*zip(*pts), marker="o" if lab == "validation" else None, label=lab)
-    ax.set_xlabel("step"), ax.set_ylabel("loss"), ax.legend()
-    ax.set_title(f"training loss: {title}", fontsize=9)
-    fig.tight_layout()
-    save_figure(fig, path, dpi=110)
-    plt.close(fig)
-    return path
 
 
 # -- the whole evaluation -------------------------------------------------------------------------
@@ -513,7 +422,7 @@ def run_eval(model_specs: list[str], out_dir: str | Path, run_dir: str | Path = 
     panel_texts = read_panel(panel) if "figures" in suites else []
     results: dict[str, dict] = {}
     figures: list[str] = []
-    slugs = _slugs([m.name for m in models])
+    slugs = slugs_for([m.name for m in models])
     steps = [(m, s) for m in models for s in suites]
     current: list = [None, None]
     bar = tqdm(steps, desc="tagbert eval", disable=not progress, unit="suite")

@@ -15,9 +15,10 @@ PRIMARY_KEYS = ("highway", "railway", "waterway", "aeroway", "aerialway", "ameni
                 "boundary", "route", "entrance", "crossing", "traffic_sign")
 
 
-def unit(x: np.ndarray) -> np.ndarray:
-    x = np.asarray(x, dtype=np.float32)
-    return x / np.maximum(np.linalg.norm(x, axis=1, keepdims=True), 1e-12)
+def unit(x: np.ndarray, dtype=np.float32) -> np.ndarray:
+    """Rows scaled to unit length (a zero row stays zero), as a C-contiguous ``dtype`` array."""
+    x = np.asarray(x, dtype=dtype)
+    return np.ascontiguousarray(x / np.maximum(np.linalg.norm(x, axis=1, keepdims=True), 1e-12))
 
 
 def paired_cosine(a: np.ndarray, b: np.ndarray) -> np.ndarray:

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .metrics import unit
+
 BASE_ROAD = "highway=residential;lanes=2;oneway=yes;maxspeed=30;surface=asphalt"
 
 # (label, a, b, kind): kind "meaningful" should be far apart, "irrelevant" close together
@@ -26,8 +28,7 @@ QUICK_PANEL: list[tuple[str, str, str, str]] = [
 def cosine_pairs(embed, pairs: list[tuple[str, str]]) -> np.ndarray:
     """Cosine similarity of each (a, b) pair under ``embed(texts) -> (n, d) array``."""
     texts = [t for ab in pairs for t in ab]
-    e = np.asarray(embed(texts), dtype=np.float64)
-    e = e / np.maximum(np.linalg.norm(e, axis=1, keepdims=True), 1e-12)
+    e = unit(embed(texts), np.float64)
     return np.einsum("ij,ij->i", e[0::2], e[1::2])
 
 

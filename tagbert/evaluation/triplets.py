@@ -11,14 +11,11 @@ from pathlib import Path
 
 import numpy as np
 
-
-def _unit(x: np.ndarray) -> np.ndarray:
-    x = np.asarray(x, dtype=np.float64)
-    return x / np.maximum(np.linalg.norm(x, axis=1, keepdims=True), 1e-12)
+from .metrics import unit
 
 
 def triplet_scores(anchors: np.ndarray, positives: np.ndarray, negatives: np.ndarray) -> dict:
-    a, p, n = _unit(anchors), _unit(positives), _unit(negatives)
+    a, p, n = (unit(x, np.float64) for x in (anchors, positives, negatives))
     cos_ap, cos_an = np.einsum("ij,ij->i", a, p), np.einsum("ij,ij->i", a, n)
     return {"triplet_accuracy": float(np.mean(cos_ap > cos_an)), "mean_cos_irrelevant_edit": float(cos_ap.mean()),
             "mean_cos_meaningful_edit": float(cos_an.mean()), "triplets": int(len(a))}
