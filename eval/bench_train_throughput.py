@@ -1,13 +1,18 @@
-"""Training throughput of the tag BERT on this machine, as tokens/s and as a share of the machine's
-own float32 matrix-multiply rate, measured in the same run.
+"""Training throughput of the tag BERT on this machine: the bench loop (the loss on pre-tokenized
+batches, ``loss.backward()``, ``AdamW.step()``) beside the real trainer (``tagbert.training.build_trainer``,
+exactly what ``pretrain`` runs), in the same run, as seconds per step, tokens/s and a share of the
+machine's own float32 matrix-multiply rate.
 
-    python eval/bench_train_throughput.py [--config configs/cpu.yaml] [--steps 6] [--batch 256]
+    python eval/bench_train_throughput.py [--config configs/base.yaml] [--steps 6] [--batch N] [--set K=V]
 
-It needs the run's tokenizer and pairs (``tagbert prepare --config CONFIG``). For each batching
-(random rows, and rows sorted by length inside each batch as the trainer's sampler does) it times
-full optimizer steps of the configured loss and counts real and padded tokens. Model FLOPs per
-token are the usual dense-transformer estimate: 6 x (non-embedding weights) for forward+backward,
-plus the attention score/value products, plus one extra forward for the cached loss.
+It needs the run's tokenizer and pairs (``tagbert prepare --config CONFIG``). The bench loop runs
+for each batching (random rows, and rows sorted by length inside each batch as the trainer's
+sampler does) with the model in training mode, as the trainer has it (dropout included). The
+trainer's step is timed from one step's end to the next, so it includes data loading, collation,
+tokenization, gradient clipping, logging and the scheduler. Model FLOPs per token are the usual
+dense-transformer estimate: 6 x (non-embedding weights) for forward+backward, plus the attention
+score/value products, plus one extra forward for the cached losses. The trainer's GEMM share is
+the length-sorted bench loop's share scaled by the two step times (same batch composition).
 """
 from __future__ import annotations
 
@@ -34,10 +39,39 @@ def matmul_rate(n: int = 1024, seconds: float = 3.0) -> float:
     return 2 * n**3 * reps / (time.perf_counter() - t0)
 
 
+def trainer_seconds_per_step(cfg, steps: int) -> float:
+    """Mean wall time of ``steps`` trainer steps (after one warm-up step), end to end."""
+    import copy
+    import tempfile
+    import time
+    from pathlib import Path
+
+    from transformers import TrainerCallback
+
+    from tagbert.training import build_trainer, run_files
+
+    cfg = copy.deepcopy(cfg)
+    t = cfg.train
+    t.max_steps, t.eval_steps, t.save_steps, t.logging_steps = steps + 1, 10**9, 10**9, 10**9
+    ends: list[float] = []
+
+    class StepClock(TrainerCallback):
+        def on_step_end(self, args, state, control, **kwargs):
+            ends.append(time.perf_counter())
+
+    with tempfile.TemporaryDirectory() as tmp:
+        paths = dict(run_files(cfg), checkpoints=Path(tmp) / "checkpoints")
+        trainer, _, _ = build_trainer(cfg, paths, callbacks=[StepClock()])
+        trainer.train()
+    return (ends[-1] - ends[0]) / (len(ends) - 1)
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--config", default="configs/cpu.yaml")
-    ap.add_argument("--steps", type=int, default=6, help="timed optimizer steps per batching")
+    ap.add_argument("--config", default="configs/base.yaml")
+    ap.add_argument("--set", dest="overrides", action="append", default=[], metavar="SECTION.KEY=VALUE",
+                    help="override a config value, e.g. model.dropout=0.1 (repeatable)")
+    ap.add_argument("--steps", type=int, default=6, help="timed optimizer steps per batching and for the trainer")
     ap.add_argument("--batch", type=int, default=None, help="pairs per step (default: the config's)")
     args = ap.parse_args()
 
@@ -48,22 +82,27 @@ def main() -> int:
     from tagbert.training import build_loss, load_split, run_files
 
     quiet_transformers()
-    cfg = load_config(args.config)
-    batch = args.batch or cfg.train.batch_size
+    cfg = load_config(args.config, args.overrides)
+    if args.batch:
+        cfg.train.batch_size = args.batch
+    batch = cfg.train.batch_size
     paths = run_files(cfg)
     model = build_model(paths["tokenizer"], cfg.model)
+    model.train()  # as the trainer has it: from_pretrained leaves the BERT in eval mode (no dropout)
     ds = load_split(paths["pairs"], "train", cfg.train.hard_negatives)
     cols = [c for c in ("anchor", "positive", "negative") if c in ds.column_names]
     loss_fn = build_loss(model, cfg, world_size=1)
     opt = torch.optim.AdamW(model.parameters(), lr=1e-4)
     m = cfg.model
+    cached = cfg.train.loss.startswith("cached")
     non_embed = sum(p.numel() for n, p in model.named_parameters() if "embeddings" not in n and "pooler" not in n)
 
     peak = matmul_rate()
     print(f"machine: torch {torch.__version__}, {torch.get_num_threads()} threads, "
           f"float32 GEMM 1024^3: {peak / 1e9:.1f} GFLOP/s")
     print(f"model: {m.num_layers} layers x {m.hidden_size}, {non_embed / 1e6:.2f} M non-embedding weights, "
-          f"loss {cfg.train.loss}, batch {batch} pairs x {len(cols)} texts, max_seq_length {m.max_seq_length}")
+          f"dropout {m.dropout}, loss {cfg.train.loss}, batch {batch} pairs x {len(cols)} texts, "
+          f"max_seq_length {m.max_seq_length}")
 
     g = torch.Generator().manual_seed(0)
     perm = torch.randperm(len(ds), generator=g).tolist()
@@ -88,7 +127,7 @@ def main() -> int:
             if step == 0:
                 continue  # warm-up
             elapsed += dt
-            mb = cfg.train.mini_batch_size if cfg.train.loss == "cached" else batch
+            mb = cfg.train.mini_batch_size if cached else batch
             for f in feats:
                 mask = f["attention_mask"]
                 real += int(mask.sum())
@@ -99,16 +138,23 @@ def main() -> int:
                     # per token: 6 x weights (fwd+bwd) + attention QK^T and AV (2 x 2 x width x hidden
                     # per layer, x3 for fwd+bwd); cached loss: one more forward (2 x weights + attention)
                     per_tok = 6 * non_embed + 12 * m.num_layers * width * m.hidden_size
-                    if cfg.train.loss == "cached":
+                    if cached:
                         per_tok += 2 * non_embed + 4 * m.num_layers * width * m.hidden_size
                     flops += chunk.shape[0] * width * per_tok
         results[mode] = (real / elapsed, padded / elapsed, flops / elapsed, elapsed / args.steps, padded / real)
-    print(f"\n{'batching':<14} {'s/step':>7} {'real tok/s':>11} {'computed tok/s':>15} {'pad factor':>11} "
+    trainer_step = trainer_seconds_per_step(cfg, args.steps)
+
+    print(f"\n{'loop':<22} {'s/step':>7} {'real tok/s':>11} {'computed tok/s':>15} {'pad factor':>11} "
           f"{'model GFLOP/s':>14} {'% of GEMM':>10}")
     for mode, (rt, pt, fl, sps, pf) in results.items():
-        print(f"{mode:<14} {sps:7.2f} {rt:11.0f} {pt:15.0f} {pf:11.2f} {fl / 1e9:14.1f} {100 * fl / peak:9.1f}%")
-    r, s = results["random order"], results["length-sorted"]
-    print(f"\nlength-sorted / random order: {s[0] / r[0]:.2f}x real tokens per second")
+        print(f"{'bench, ' + mode:<22} {sps:7.2f} {rt:11.0f} {pt:15.0f} {pf:11.2f} {fl / 1e9:14.1f} {100 * fl / peak:9.1f}%")
+    rt, pt, fl, sps, pf = results["length-sorted"]
+    scale = sps / trainer_step
+    print(f"{'trainer':<22} {trainer_step:7.2f} {rt * scale:11.0f} {pt * scale:15.0f} {pf:11.2f} "
+          f"{fl * scale / 1e9:14.1f} {100 * fl * scale / peak:9.1f}%")
+    r = results["random order"]
+    print(f"\nlength-sorted / random order: {rt / r[0]:.2f}x real tokens per second")
+    print(f"trainer step / bench step (length-sorted): {trainer_step / sps:.2f}x")
     return 0
 
 

@@ -11,7 +11,7 @@ import sys
 from pathlib import Path
 
 from .checks import check_input_file, check_input_folder, check_output_file, check_output_folder
-from .errors import InputError, TagbertError
+from .errors import InputError, TagbertError, error_line
 
 
 def _add_config_args(p: argparse.ArgumentParser) -> None:
@@ -307,17 +307,6 @@ def build_parser() -> argparse.ArgumentParser:
     _add_config_args(p)
     p.set_defaults(func=cmd_prepare)
     return parser
-
-
-def error_line(e: BaseException) -> str:
-    """One line for an error a user can fix: a TagbertError's message; for an OSError the path
-    and the reason (``X: permission denied``), never a multi-line library text."""
-    if isinstance(e, OSError) and e.filename is not None and e.strerror:
-        where = f"{e.filename}" + (f" -> {e.filename2}" if e.filename2 is not None else "")
-        text = f"{where}: {e.strerror[:1].lower()}{e.strerror[1:]}"
-    else:
-        text = str(e) or type(e).__name__
-    return " ".join(text.split())
 
 
 def main(argv: list[str] | None = None) -> int:

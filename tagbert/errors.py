@@ -18,3 +18,14 @@ class InputError(TagbertError):
 
 class ConfigError(TagbertError):
     """A run config has unknown keys, wrong types or impossible values."""
+
+
+def error_line(e: BaseException) -> str:
+    """One line for an error a user can fix: a TagbertError's message; for an OSError the path
+    and the reason (``X: permission denied``), never a multi-line library text."""
+    if isinstance(e, OSError) and e.filename is not None and e.strerror:
+        where = f"{e.filename}" + (f" -> {e.filename2}" if e.filename2 is not None else "")
+        text = f"{where}: {e.strerror[:1].lower()}{e.strerror[1:]}"
+    else:
+        text = str(e) or type(e).__name__
+    return " ".join(text.split())

@@ -17,7 +17,7 @@ if __name__ == "__main__" and not __package__:
 
 import argparse  # noqa: E402
 
-from tagbert.errors import TagbertError  # noqa: E402
+from tagbert.errors import TagbertError, error_line  # noqa: E402
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -35,16 +35,14 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         from tagbert.config import load_config
-        from tagbert.training import _require_inputs, pretrain, run_files
+        from tagbert.training import pretrain, require_inputs, run_files
 
         cfg = load_config(args.config, args.overrides)
-        _require_inputs(run_files(cfg))  # an unprepared run fails before torch & co. load (seconds)
+        require_inputs(run_files(cfg))  # an unprepared run fails before torch & co. load (seconds)
         model_dir = pretrain(cfg, resume=args.resume, progress=not args.no_progress)
     except (TagbertError, OSError, UnicodeDecodeError) as e:
         if args.debug:
             raise
-        from tagbert.cli import error_line
-
         print(f"tagbert pretrain: error: {error_line(e)}", file=sys.stderr)
         return e.exit_code if isinstance(e, TagbertError) else 1
     from accelerate import PartialState

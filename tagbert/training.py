@@ -88,7 +88,7 @@ def _truncate_log(log: Path, step: int) -> None:
         write_text(log, "".join(json.dumps(r) + "\n" for r in keep))
 
 
-def _require_inputs(paths: dict[str, Path]) -> None:
+def require_inputs(paths: dict[str, Path]) -> None:
     for what, need in (("tokenizer", "tokenizer.json"), ("pairs", "train.parquet")):
         if not paths[what].exists():
             raise InputError(f"{paths[what]} not found: run 'tagbert prepare --config CONFIG' first "
@@ -143,87 +143,137 @@ def pretrain(cfg: RunConfig, *, resume: bool = False, progress: bool = True) -> 
     """Train per ``cfg`` and write the final model folder; return its path."""
     import torch
     from accelerate import PartialState
-    from sentence_transformers import SentenceTransformerTrainer, SentenceTransformerTrainingArguments
-
-    from .model import build_model, model_from_folder, quiet_transformers, save_initial_model
 
     state = PartialState(cpu=not torch.cuda.is_available())  # else torchrun on CPUs looks single-process
     world, is_main = state.num_processes, state.is_main_process
+    paths = run_files(cfg)
+    ckpt = _check_run(cfg, paths, world, resume)
+    _note_threads(world, is_main)
+    state.wait_for_everyone()  # every rank has looked before rank 0 removes anything
+    if is_main:
+        _prepare_run_folder(cfg, paths, resume, ckpt, world)
+    state.wait_for_everyone()
+    _quiet(progress)
+    trainer, model, has_val = build_trainer(cfg, paths, world=world, is_main=is_main, progress=progress,
+                                            callbacks=[_log_callback(paths["log"], is_main)], state=state)
+    started = time.time()
+    trainer.train(resume_from_checkpoint=str(ckpt) if ckpt else None)
+    seconds = time.time() - started
+    final_eval = _final_eval(trainer) if has_val else {}
+    state.wait_for_everyone()
+    if is_main:
+        _write_outputs(model, trainer, cfg, paths, seconds, final_eval, world)
+    return paths["model"]
+
+
+def _check_run(cfg: RunConfig, paths: dict[str, Path], world: int, resume: bool) -> Path | None:
+    """Inputs are there, the batch splits over the processes; with ``resume``, the checkpoint to
+    resume from. A run that fails here prints only the error line."""
     t = cfg.train
     if t.batch_size % world:
         raise InputError(f"train.batch_size={t.batch_size} must divide evenly over {world} processes")
-    paths = run_files(cfg)
-    _require_inputs(paths)
-    ckpt, incomplete = find_checkpoints(paths["checkpoints"], world) if resume else (None, [])
-    if resume and ckpt is None:
+    require_inputs(paths)
+    if not resume:
+        return None
+    ckpt, incomplete = find_checkpoints(paths["checkpoints"], world)
+    if ckpt is None:
         what = f" (only incomplete ones: {', '.join(p.name for p in incomplete)})" if incomplete else ""
         raise InputError(f"--resume: no complete checkpoint under {paths['checkpoints']}{what}")
-    # after the checks above: a run that fails on its inputs prints only the error line
+    return ckpt
+
+
+def _note_threads(world: int, is_main: bool) -> None:
+    import torch
+
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
     if is_main and not torch.cuda.is_available() and torch.get_num_threads() * world < cores:
         print(f"[tagbert] note: {world} process(es) x {torch.get_num_threads()} CPU thread(s) on {cores} cores; "
               f"'accelerate launch' sets OMP_NUM_THREADS=1 unless given --num_cpu_threads_per_process",
               file=sys.stderr)
-    state.wait_for_everyone()  # every rank has looked before rank 0 removes anything
-    if is_main:
-        paths["root"].mkdir(parents=True, exist_ok=True)
-        save_config(cfg, paths["config"])
-        if not resume:
-            paths["log"].unlink(missing_ok=True)
-            shutil.rmtree(paths["checkpoints"], ignore_errors=True)
-        else:
-            step = _checkpoint_step(ckpt)
-            for p in incomplete:
-                print(f"[tagbert] removing {p.name}: incomplete (the run was stopped while saving it)",
-                      file=sys.stderr)
-                shutil.rmtree(p, ignore_errors=True)
-            _truncate_log(paths["log"], step)
-            print(f"[tagbert] resuming from {ckpt} at step {step}", file=sys.stderr)
-    state.wait_for_everyone()
+
+
+def _prepare_run_folder(cfg: RunConfig, paths: dict[str, Path], resume: bool, ckpt: Path | None,
+                        world: int) -> None:
+    """Rank 0: record the config; a fresh run clears old logs and checkpoints, a resumed one drops
+    incomplete checkpoints and the log rows after its step."""
+    paths["root"].mkdir(parents=True, exist_ok=True)
+    save_config(cfg, paths["config"])
+    if not resume:
+        paths["log"].unlink(missing_ok=True)
+        shutil.rmtree(paths["checkpoints"], ignore_errors=True)
+        return
+    step = _checkpoint_step(ckpt)
+    _, incomplete = find_checkpoints(paths["checkpoints"], world)
+    for p in incomplete:
+        print(f"[tagbert] removing {p.name}: incomplete (the run was stopped while saving it)", file=sys.stderr)
+        shutil.rmtree(p, ignore_errors=True)
+    _truncate_log(paths["log"], step)
+    print(f"[tagbert] resuming from {ckpt} at step {step}", file=sys.stderr)
+
+
+def _quiet(progress: bool) -> None:
+    from .model import quiet_transformers
+
     quiet_transformers()
     if not progress:  # --no-progress: no bar at all, the datasets library's ones included (logs to files)
         import datasets
 
         datasets.disable_progress_bars()
-    torch.manual_seed(t.seed)
 
-    if world > 1:
-        # transformers writes checkpoints on rank 0 only, so rank 0 writes the initial weights
-        # to the run directory and every rank loads the same ones from there
-        init_dir = paths["root"] / "init"
-        if is_main:
-            from .io import atomic_path
 
-            with atomic_path(init_dir, is_dir=True) as tmp:
-                save_initial_model(paths["tokenizer"], cfg.model, tmp, seed=t.seed)
-        state.wait_for_everyone()
-        model = model_from_folder(init_dir, cfg.model)
-    else:
-        model = build_model(paths["tokenizer"], cfg.model, seed=t.seed)
+def _initial_model(cfg: RunConfig, paths: dict[str, Path], world: int, is_main: bool, state=None):
+    """The freshly initialised model (``train.seed``). With several processes rank 0 writes the
+    initial weights to the run folder and every rank loads the same ones (transformers writes
+    checkpoints on rank 0 only)."""
+    import torch
+
+    from .model import build_model, model_from_folder, save_initial_model
+
+    torch.manual_seed(cfg.train.seed)
+    if world == 1:
+        return build_model(paths["tokenizer"], cfg.model, seed=cfg.train.seed)
+    init_dir = paths["root"] / "init"
+    if is_main:
+        from .io import atomic_path
+
+        with atomic_path(init_dir, is_dir=True) as tmp:
+            save_initial_model(paths["tokenizer"], cfg.model, tmp, seed=cfg.train.seed)
+    state.wait_for_everyone()
+    return model_from_folder(init_dir, cfg.model)
+
+
+def _datasets(cfg: RunConfig, paths: dict[str, Path], world: int):
+    """Training pairs, and the validation pairs (``train.eval_pairs`` of them), or None when there
+    are too few held-out pairs for one in-batch evaluation."""
+    t = cfg.train
     train_ds = load_split(paths["pairs"], "train", t.hard_negatives)
     val_ds = load_split(paths["pairs"], "validation", t.hard_negatives)
     if 0 < t.eval_pairs < len(val_ds):
         val_ds = val_ds.shuffle(seed=t.seed).select(range(t.eval_pairs))
     if len(val_ds) < per_device_batch(t, world):
-        val_ds = None  # too few held-out pairs for one in-batch evaluation
+        val_ds = None
+    return train_ds, val_ds
+
+
+def build_trainer(cfg: RunConfig, paths: dict[str, Path], *, world: int = 1, is_main: bool = True,
+                  progress: bool = False, callbacks=(), state=None):
+    """The sentence-transformers trainer of a run, as ``pretrain`` runs it: initial model, pair
+    datasets, group-masked loss, training arguments (``eval/bench_train_throughput.py`` times its
+    steps). Returns (trainer, model, has_validation)."""
+    from sentence_transformers import SentenceTransformerTrainer, SentenceTransformerTrainingArguments
+
+    model = _initial_model(cfg, paths, world, is_main, state)
+    train_ds, val_ds = _datasets(cfg, paths, world)
     # a fixed widget example for the checkpoints' generated cards, so sentence-transformers does
     # not sample one with its own progress bar (shown even with --no-progress)
     model.model_card_data.widget = [{"source_sentence": "highway=primary;lanes=2;oneway=yes",
                                      "sentences": ["highway=primary;lanes=2;oneway=yes;name=Mannerheimintie",
                                                    "highway=primary;lanes=3;oneway=yes"]}]
-    loss = build_loss(model, cfg, world)
-    per_device = per_device_batch(t, world)
-    args = _training_args(SentenceTransformerTrainingArguments, paths, t, per_device, val_ds, progress)
+    args = _training_args(SentenceTransformerTrainingArguments, paths, cfg.train, per_device_batch(cfg.train, world),
+                          val_ds, progress)
     trainer = SentenceTransformerTrainer(model=model, args=args, train_dataset=train_ds, eval_dataset=val_ds,
-                                         loss=loss, callbacks=[_log_callback(paths["log"], is_main)])
-    started = time.time()
-    trainer.train(resume_from_checkpoint=str(ckpt) if ckpt else None)
-    seconds = time.time() - started
-    final_eval = _final_eval(trainer) if val_ds is not None else {}
-    state.wait_for_everyone()
-    if is_main:
-        _write_outputs(model, trainer, cfg, paths, seconds, final_eval, world)
-    return paths["model"]
+                                         loss=build_loss(model, cfg, world), callbacks=list(callbacks))
+    return trainer, model, val_ds is not None
 
 
 def _final_eval(trainer) -> dict:
