@@ -11,10 +11,18 @@
 #   an epoch, so more distinct groups teach more than repeats); positives get generated irrelevant
 #   tags (at most 4 per text: tokens are what a CPU step pays for), anchors too; one-edit hard
 #   negatives favour road/lane and POI keys 4:1 and edit numbers to their neighbours.
+# - tokenizer: 12,000 tokens; tags whose value is a number or yes/no are single tokens
+#   (tokenizer.whole_tags: numbers: `lanes=2`, `maxspeed=50`, `oneway=yes`), because the first
+#   release, with `lanes=` and `2` as separate tokens, learnt to ignore every number (lanes=2 vs 3
+#   at cosine 0.999): a value token that means the same after any key is what irrelevant tags
+#   vary most. Word values (`highway=primary`) stay key + value tokens. 15-30% fewer tokens.
 # - model: 2 layers of 144: at a fixed CPU budget more steps helped more than depth (configs/cpu.yaml),
 #   and inference stays far above 10x MiniLM; max_seq_length 96 truncates under 2% of texts.
+#   No dropout: training sees a fraction of one epoch, and on this CPU dropout's random masks
+#   took a fifth of each step (perf, serial bernoulli sampling).
 # - train: the paper's symmetric loss, group-masked; batch 128 (mini-batch 32 so padding follows each
-#   mini-batch's own longest text), 900 steps with 5% warm-up: about an hour here.
+#   mini-batch's own longest text), 1,200 steps with 5% warm-up: 2.1-2.4 s per step alone on this
+#   2-core machine, about 45 minutes (the shipped run took 65 minutes with the test suite beside it).
 data:
   inputs: [bundled:helsinki]
   out_dir: runs/base
@@ -24,7 +32,8 @@ data:
   heldout_families: [gnis, uk, canada]
   seed: 0
 tokenizer:
-  vocab_size: 8000
+  vocab_size: 12000
+  whole_tags: numbers
 pairs:
   pairs_per_group: 4
   val_fraction: 0.05
@@ -41,17 +50,18 @@ model:
   num_heads: 4
   intermediate_size: 576
   max_seq_length: 96
+  dropout: 0.0
 train:
   loss: cached_symmetric
   batch_size: 128
   mini_batch_size: 32
-  max_steps: 900
+  max_steps: 1200
   learning_rate: 0.001
   warmup_ratio: 0.05
   hard_negatives: true
-  eval_steps: 150
+  eval_steps: 200
   eval_pairs: 1024
-  save_steps: 150
+  save_steps: 200
   save_total_limit: 2
   logging_steps: 25
   seed: 0

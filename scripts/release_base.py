@@ -73,9 +73,10 @@ def main() -> int:
     card = (model / "README.md").read_text(encoding="utf-8")
     card = card.replace("# tagbert tag encoder", "# tagbert-base: the tagbert tag encoder", 1)
     timing = ""
-    if args.prepare_seconds is not None and args.train_seconds is not None:
-        timing = (f"Wall time on the 2-core CPU it was trained on: data preparation {args.prepare_seconds / 60:.1f} min, "
-                  f"pretraining {args.train_seconds / 60:.1f} min.\n\n")
+    parts = [f"{what} {s / 60:.1f} min" for what, s in (("data preparation", args.prepare_seconds),
+                                                        ("pretraining", args.train_seconds)) if s is not None]
+    if parts:
+        timing = f"Wall time on the 2-core CPU it was trained on: {', '.join(parts)}.\n\n"
     card += ("\n## Reproduce\n\n```bash\n./scripts/train_base.sh   # configs/base.yaml: prepare, pretrain, "
              "eval, copy here\n```\n\n" + timing + evaluation_section(metrics))
     with atomic_path(DEST, is_dir=True) as tmp:

@@ -62,7 +62,7 @@ def cmd_merge(args) -> int:
 def cmd_tokenizer(args) -> int:
     from .tokenizer import train_tokenizer
 
-    cfg = _config(args, {"tokenizer.vocab_size": args.vocab_size})
+    cfg = _config(args, {"tokenizer.vocab_size": args.vocab_size, "tokenizer.whole_tags": args.whole_tags})
     check_output_folder(args.output)
     report = train_tokenizer(args.tagsets, args.output, cfg.tokenizer)
     print(json.dumps(report, indent=2))
@@ -233,6 +233,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("tagsets", help="tagsets Parquet from 'tagbert extract'")
     p.add_argument("-o", "--output", required=True, help="output folder (AutoTokenizer-loadable)")
     p.add_argument("--vocab-size", type=int, default=None, help="overrides tokenizer.vocab_size")
+    p.add_argument("--whole-tags", choices=("none", "numbers", "all"), default=None,
+                   help="overrides tokenizer.whole_tags: which tags are single words (numbers: lanes=2, oneway=yes)")
     _add_config_args(p)
     p.set_defaults(func=cmd_tokenizer)
 

@@ -16,9 +16,10 @@ relevance:
   extra: []
   keep: []
 tokenizer:
-  vocab_size: 8000
+  vocab_size: 12000
   min_frequency: 2
   heldout_fraction: 0.05
+  whole_tags: numbers
   seed: 0
 pairs:
   pairs_per_group: 4
@@ -39,22 +40,22 @@ model:
   num_heads: 4
   intermediate_size: 576
   max_seq_length: 96
-  dropout: 0.1
+  dropout: 0.0
   init_std: 0.083
 train:
   loss: cached_symmetric
   batch_size: 128
   mini_batch_size: 32
   epochs: 4.0
-  max_steps: 900
+  max_steps: 1200
   learning_rate: 0.001
   warmup_ratio: 0.05
   weight_decay: 0.01
   scale: 20.0
   hard_negatives: true
-  eval_steps: 150
+  eval_steps: 200
   eval_pairs: 1024
-  save_steps: 150
+  save_steps: 200
   save_total_limit: 2
   logging_steps: 25
   seed: 0
