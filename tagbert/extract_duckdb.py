@@ -18,14 +18,16 @@ DuckDB error sends the caller back to the pyosmium reader, whose messages name t
 """
 from __future__ import annotations
 
+import contextlib
 import os
+import shutil
 import tempfile
 from pathlib import Path
 
 import pyarrow as pa
 import pyarrow.compute  # noqa: F401  (pa.compute in merge_files)
 
-__all__ = ["available", "extension_path", "count_tagsets", "merge_files", "DEFAULT_MEMORY_LIMIT", "DuckDBUnavailable", "NoTaggedObjects"]
+__all__ = ["available", "extension_path", "count_tagsets", "merge_files", "DEFAULT_MEMORY_LIMIT", "DuckDBUnavailable", "NoTaggedObjects", "session"]
 
 DEFAULT_MEMORY_LIMIT = "2GB"
 
@@ -62,21 +64,33 @@ def available() -> bool:
     return True
 
 
-def connect(*, threads: int | None = None, memory_limit: str = DEFAULT_MEMORY_LIMIT,
-            temp_directory: str | os.PathLike | None = None, progress: bool = False):
-    """A DuckDB connection with the spatial extension loaded, its signature checked."""
+@contextlib.contextmanager
+def session(*, threads: int | None = None, memory_limit: str = DEFAULT_MEMORY_LIMIT,
+            temp_directory: str | os.PathLike | None = None, progress: bool = False, spatial: bool = True):
+    """A DuckDB connection under ``memory_limit`` and ``threads`` that spills to ``temp_directory``
+    (default: a temporary folder, removed afterwards), with the spatial extension loaded (its
+    signature checked) when ``spatial``; closed on exit."""
     import duckdb
 
-    ext = extension_path()
+    own_tmp = temp_directory is None
+    tmp = Path(tempfile.mkdtemp(prefix="tagbert-duckdb-")) if own_tmp else Path(temp_directory)
     config = {"threads": threads or os.cpu_count() or 1, "memory_limit": memory_limit,
-              "allow_unsigned_extensions": False, "autoinstall_known_extensions": False,
-              "autoload_known_extensions": False, "preserve_insertion_order": False}
-    if temp_directory is not None:
-        config["temp_directory"] = str(temp_directory)
-    con = duckdb.connect(config=config)
-    con.execute(f"SET enable_progress_bar = {'true' if progress else 'false'}")
-    con.execute(f"LOAD {_sql_string(ext)}")
-    return con
+              "temp_directory": str(tmp), "allow_unsigned_extensions": False,
+              "autoinstall_known_extensions": False, "autoload_known_extensions": False,
+              "preserve_insertion_order": False}
+    try:
+        ext = extension_path() if spatial else None
+        con = duckdb.connect(config=config)
+        try:
+            con.execute(f"SET enable_progress_bar = {'true' if progress else 'false'}")
+            if ext is not None:
+                con.execute(f"LOAD {_sql_string(ext)}")
+            yield con
+        finally:
+            con.close()
+    finally:
+        if own_tmp:
+            shutil.rmtree(tmp, ignore_errors=True)
 
 
 def _sql_string(value: str | os.PathLike) -> str:
@@ -89,39 +103,29 @@ def count_tagsets(paths: list[Path], schema: pa.Schema, *, threads: int | None =
     """The tagsets table (``schema``, rows in the extract's order) of the PBF files ``paths``,
     counted inside DuckDB. Raises ``duckdb.Error`` on unreadable input, and
     :class:`DuckDBUnavailable` without DuckDB."""
-    own_tmp = temp_directory is None
-    tmp = Path(tempfile.mkdtemp(prefix="tagbert-duckdb-")) if own_tmp else Path(temp_directory)
-    try:
-        con = connect(threads=threads, memory_limit=memory_limit, temp_directory=tmp, progress=progress)
-        try:
-            for p in paths:  # a file without tagged objects is an error, as in the pyosmium reader
-                if con.execute(f"SELECT 1 FROM ST_ReadOSM({_sql_string(p)}) WHERE kind IN ('node', 'way', "
-                               f"'relation') AND cardinality(tags) > 0 LIMIT 1").fetchone() is None:
-                    raise NoTaggedObjects(p)
-            reads = " UNION ALL ".join(
-                f"SELECT kind, tags FROM ST_ReadOSM({_sql_string(p)}) "
-                f"WHERE kind IN ('node', 'way', 'relation') AND cardinality(tags) > 0" for p in paths)
-            query = f"""
-                WITH objects AS ({reads}),
-                grouped AS (
-                    SELECT list_sort(map_entries(tags)) AS tagset,
-                           count(*) FILTER (WHERE kind = 'node') AS nodes,
-                           count(*) FILTER (WHERE kind = 'way') AS ways,
-                           count(*) FILTER (WHERE kind = 'relation') AS relations
-                    FROM objects GROUP BY tagset)
-                SELECT list_transform(tagset, t -> t.key) AS keys,
-                       list_transform(tagset, t -> t.value) AS "values",
-                       (nodes + ways + relations)::BIGINT AS count,
-                       nodes::BIGINT AS nodes, ways::BIGINT AS ways, relations::BIGINT AS relations
-                FROM grouped ORDER BY count DESC, tagset ASC"""
-            table = con.execute(query).fetch_arrow_table()
-        finally:
-            con.close()
-    finally:
-        if own_tmp:
-            import shutil
-
-            shutil.rmtree(tmp, ignore_errors=True)
+    with session(threads=threads, memory_limit=memory_limit, temp_directory=temp_directory,
+                 progress=progress) as con:
+        for p in paths:  # a file without tagged objects is an error, as in the pyosmium reader
+            if con.execute(f"SELECT 1 FROM ST_ReadOSM({_sql_string(p)}) WHERE kind IN ('node', 'way', "
+                           f"'relation') AND cardinality(tags) > 0 LIMIT 1").fetchone() is None:
+                raise NoTaggedObjects(p)
+        reads = " UNION ALL ".join(
+            f"SELECT kind, tags FROM ST_ReadOSM({_sql_string(p)}) "
+            f"WHERE kind IN ('node', 'way', 'relation') AND cardinality(tags) > 0" for p in paths)
+        query = f"""
+            WITH objects AS ({reads}),
+            grouped AS (
+                SELECT list_sort(map_entries(tags)) AS tagset,
+                       count(*) FILTER (WHERE kind = 'node') AS nodes,
+                       count(*) FILTER (WHERE kind = 'way') AS ways,
+                       count(*) FILTER (WHERE kind = 'relation') AS relations
+                FROM objects GROUP BY tagset)
+            SELECT list_transform(tagset, t -> t.key) AS keys,
+                   list_transform(tagset, t -> t.value) AS "values",
+                   (nodes + ways + relations)::BIGINT AS count,
+                   nodes::BIGINT AS nodes, ways::BIGINT AS ways, relations::BIGINT AS relations
+            FROM grouped ORDER BY count DESC, tagset ASC"""
+        table = con.execute(query).fetch_arrow_table()
     return pa.table([table.column(name).cast(schema.field(name).type) for name in schema.names], schema=schema)
 
 
@@ -133,14 +137,8 @@ def merge_files(paths: list[Path], out: Path, schema: pa.Schema, *, threads: int
     (spilling to ``temp_directory``), and the rows stream into ``out`` in batches of
     ``batch_rows``, so neither the parts nor the result need to fit in memory. ``schema`` carries
     the output's metadata. Returns the row and object counts."""
-    import duckdb
     import pyarrow.parquet as pq
 
-    own_tmp = temp_directory is None
-    tmp = Path(tempfile.mkdtemp(prefix="tagbert-duckdb-")) if own_tmp else Path(temp_directory)
-    config = {"threads": threads or os.cpu_count() or 1, "memory_limit": memory_limit,
-              "temp_directory": str(tmp), "allow_unsigned_extensions": False,
-              "autoinstall_known_extensions": False, "autoload_known_extensions": False}
     files = "[" + ", ".join(_sql_string(p) for p in paths) + "]"
     query = f"""
         WITH parts AS (
@@ -154,23 +152,13 @@ def merge_files(paths: list[Path], out: Path, schema: pa.Schema, *, threads: int
                (nodes + ways + relations)::BIGINT AS count, nodes, ways, relations
         FROM grouped ORDER BY count DESC, tagset ASC"""
     rows = objects = 0
-    try:
-        con = duckdb.connect(config=config)
-        con.execute("SET enable_progress_bar = false")
-        try:
-            reader = con.execute(query).fetch_record_batch(batch_rows)
-            with pq.ParquetWriter(out, schema, compression="zstd") as writer:
-                for batch in reader:
-                    table = pa.Table.from_batches([batch])
-                    table = pa.table([table.column(n).cast(schema.field(n).type) for n in schema.names], schema=schema)
-                    writer.write_table(table)
-                    rows += table.num_rows
-                    objects += pa.compute.sum(table.column("count")).as_py() or 0
-        finally:
-            con.close()
-    finally:
-        if own_tmp:
-            import shutil
-
-            shutil.rmtree(tmp, ignore_errors=True)
+    with session(threads=threads, memory_limit=memory_limit, temp_directory=temp_directory, spatial=False) as con:
+        reader = con.execute(query).fetch_record_batch(batch_rows)
+        with pq.ParquetWriter(out, schema, compression="zstd") as writer:
+            for batch in reader:
+                table = pa.Table.from_batches([batch])
+                table = pa.table([table.column(n).cast(schema.field(n).type) for n in schema.names], schema=schema)
+                writer.write_table(table)
+                rows += table.num_rows
+                objects += pa.compute.sum(table.column("count")).as_py() or 0
     return {"unique_tagsets": rows, "objects": objects}
