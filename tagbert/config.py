@@ -1,8 +1,10 @@
 """Typed run configs loaded from ``configs/*.yaml``.
 
-A config is a tree of dataclasses. Loading checks every key, type and range: an unknown key, a
-value of the wrong type or an impossible one (``train.batch_size: 0``, a fraction above 1; see
-``check_values``) is a ConfigError that names the offending path, never silently ignored. So is a
+A config is a tree of dataclasses. Loading checks every key and type, and each dataclass checks
+its values when it is built (``__post_init__``; ``RunConfig`` the rules across sections): an
+unknown key, a value of the wrong type or an impossible one (``train.batch_size: 0``, a fraction
+above 1, ``train.hard_negatives`` without ``pairs.hard_negatives``) is a ConfigError that names the
+offending path, never silently ignored. So is a
 config file that is missing, a folder, unreadable, empty, not UTF-8 text or not a YAML mapping.
 Command-line overrides use dotted paths: ``--set pairs.pairs_per_group=10``.
 """
@@ -22,6 +24,39 @@ from .errors import ConfigError
 T = TypeVar("T")
 
 
+# -- value rules ----------------------------------------------------------------------------------
+# What a numeric or choice setting must satisfy, as (test, what the message says). Each section
+# checks its own values when it is built (``__post_init__``) and ``RunConfig`` the rules across
+# sections, so a config file, a --set override and a dataclass built in code fail the same way.
+LOSSES = ("cached", "plain", "cached_symmetric", "symmetric")
+_AT_LEAST_1 = (lambda v: v >= 1, "must be at least 1")
+_AT_LEAST_0 = (lambda v: v >= 0, "must be at least 0")
+_POSITIVE = (lambda v: v > 0, "must be greater than 0")
+_FRACTION = (lambda v: 0 <= v <= 1, "must be in [0, 1]")
+_FRACTION_BELOW_1 = (lambda v: 0 <= v < 1, "must be in [0, 1)")
+_ALL_OR_AT_LEAST_1 = (lambda v: v == -1 or v >= 1, "must be -1 (all) or at least 1")
+MIN_VOCAB_SIZE = 55
+"""The 5 special tokens and 50 more: a smaller WordPiece vocabulary cannot spell tag text."""
+
+
+def _one_of(*choices: str) -> tuple:
+    return (lambda v: v in choices, "must be one of " + ", ".join(repr(c) for c in choices))
+
+
+class _Checked:
+    """A config section that checks its values on construction against ``rules``
+    (field -> (test, message)); a value no run can use is a ConfigError naming ``section.key``."""
+
+    section: typing.ClassVar[str] = ""
+    rules: typing.ClassVar[dict[str, tuple]] = {}
+
+    def __post_init__(self) -> None:
+        for key, (ok, rule) in self.rules.items():
+            value = getattr(self, key)
+            if not ok(value):
+                raise ConfigError(f"{self.section}.{key}: {rule}, got {value!r}")
+
+
 @dataclass
 class RelevanceConfig:
     """Which keys count as irrelevant (names, contact data, import IDs)."""
@@ -35,7 +70,12 @@ class RelevanceConfig:
 
 
 @dataclass
-class TokenizerConfig:
+class TokenizerConfig(_Checked):
+    section = "tokenizer"
+    rules = {"vocab_size": (lambda v: v >= MIN_VOCAB_SIZE, f"must be at least {MIN_VOCAB_SIZE} (5 special tokens and 50 more)"),
+             "min_frequency": _AT_LEAST_0, "heldout_fraction": _FRACTION_BELOW_1,
+             "whole_tags": _one_of("none", "numbers", "all")}
+
     vocab_size: int = 8000
     """WordPiece vocabulary size. OSM tag text is a small language: ~8k covers keys, common
     values and name sub-words of a city extract; the embedding table is vocab x 144 floats."""
@@ -54,7 +94,13 @@ class TokenizerConfig:
 
 
 @dataclass
-class PairsConfig:
+class PairsConfig(_Checked):
+    section = "pairs"
+    rules = {"pairs_per_group": _AT_LEAST_1, "val_fraction": _FRACTION_BELOW_1,
+             "augment_multi_member": _FRACTION, "drop_irrelevant": _FRACTION, "transplant_max": _AT_LEAST_0,
+             "generated_irrelevant": _FRACTION, "anchor_irrelevant": _FRACTION, "generated_max_tags": _AT_LEAST_1,
+             "focus_keys_weight": _POSITIVE, "numeric_neighbours": _FRACTION}
+
     pairs_per_group: int = 20
     """(anchor, positive) pairs drawn per relevant group (paper: 20)."""
     val_fraction: float = 0.1
@@ -90,7 +136,11 @@ class PairsConfig:
 
 
 @dataclass
-class DataConfig:
+class DataConfig(_Checked):
+    section = "data"
+    rules = {"synthetic_tagsets": _AT_LEAST_0, "synthetic_irrelevant": _FRACTION,
+             "heldout_presets": _FRACTION_BELOW_1, "synthetic_irrelevant_max_tags": _AT_LEAST_1}
+
     inputs: list[str] = field(default_factory=lambda: ["bundled"])
     """OSM files (.osm.pbf, .osm, .osm.bz2). ``bundled`` means the extracts shipped in the package."""
     out_dir: str = "runs/quickstart"
@@ -114,10 +164,25 @@ class DataConfig:
     seed: int = 0
     """Seed of the synthetic corpus."""
 
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.heldout_families:
+            from .irrelevant_tags import FAMILIES
+
+            unknown = [f for f in self.heldout_families if f not in FAMILIES]
+            if unknown:
+                raise ConfigError(f"data.heldout_families: unknown family {unknown[0]!r} "
+                                  f"(known: {', '.join(sorted(FAMILIES))})")
+
 
 @dataclass
-class ModelConfig:
+class ModelConfig(_Checked):
     """The BERT encoder. Hidden size 144 is the paper's; the rest trades quality for CPU time."""
+
+    section = "model"
+    rules = {"hidden_size": _AT_LEAST_1, "num_layers": _AT_LEAST_1, "num_heads": _AT_LEAST_1,
+             "intermediate_size": _AT_LEAST_1, "max_seq_length": (lambda v: v >= 3, "must be at least 3"),
+             "dropout": _FRACTION_BELOW_1, "init_std": _POSITIVE}
 
     hidden_size: int = 144
     """Width of every token vector and of the [CLS] tagset embedding (paper: 144)."""
@@ -137,9 +202,22 @@ class ModelConfig:
     at 144-d it leaves attention so weak that every [CLS] vector starts at cosine ~0.999 to every
     other, and InfoNCE sits at ln(batch) for many steps. At 0.083 they start near 0.9."""
 
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.hidden_size % self.num_heads:
+            raise ConfigError(f"model.num_heads: must divide model.hidden_size={self.hidden_size}, got {self.num_heads}")
+
 
 @dataclass
-class TrainConfig:
+class TrainConfig(_Checked):
+    section = "train"
+    rules = {"loss": _one_of(*LOSSES), "batch_size": _AT_LEAST_1, "mini_batch_size": _AT_LEAST_1, "epochs": _POSITIVE,
+             "max_steps": _ALL_OR_AT_LEAST_1, "learning_rate": _POSITIVE, "warmup_ratio": _FRACTION,
+             "weight_decay": _AT_LEAST_0, "scale": _POSITIVE, "eval_steps": _AT_LEAST_1,
+             "eval_pairs": _ALL_OR_AT_LEAST_1, "save_steps": _AT_LEAST_1, "save_total_limit": _AT_LEAST_1,
+             "logging_steps": _AT_LEAST_1, "num_workers": _AT_LEAST_0,
+             "mixed_precision": _one_of("no", "fp16", "bf16")}
+
     loss: str = "cached"
     """``cached`` (GradCache: memory set by mini_batch_size) or ``plain`` MNRL, each anchor ->
     candidates only; ``cached_symmetric`` / ``symmetric`` also score positive -> anchors and average
@@ -186,6 +264,12 @@ class RunConfig:
     pairs: PairsConfig = field(default_factory=PairsConfig)
     model: ModelConfig = field(default_factory=ModelConfig)
     train: TrainConfig = field(default_factory=TrainConfig)
+
+    def __post_init__(self) -> None:
+        """The rules across sections (each section has checked its own values)."""
+        if self.train.hard_negatives and not self.pairs.hard_negatives:
+            raise ConfigError("train.hard_negatives: needs pairs.hard_negatives: true (otherwise the pairs "
+                              "have no negative column to feed the loss)")
 
 
 # -- loading --------------------------------------------------------------------------------------
@@ -281,10 +365,7 @@ def load_config(path: str | Path | None = None, overrides: list[str] | None = No
     if path is not None:
         data = _read_yaml(Path(path))
     data = apply_overrides(data, overrides or [])
-    cfg = from_dict(cls, data)
-    if isinstance(cfg, RunConfig):
-        check_values(cfg)
-    return cfg
+    return from_dict(cls, data)
 
 
 def _read_yaml(p: Path) -> dict:
@@ -312,60 +393,6 @@ def _read_yaml(p: Path) -> dict:
     if not isinstance(data, dict):
         raise ConfigError(f"{p}: a config must be a mapping of sections, got a {type(data).__name__}")
     return data
-
-
-# -- values ---------------------------------------------------------------------------------------
-# What every numeric or choice setting must satisfy, as (test, what the message says). Checked
-# after loading, so a config file and --set overrides fail the same way.
-LOSSES = ("cached", "plain", "cached_symmetric", "symmetric")
-_AT_LEAST_1 = (lambda v: v >= 1, "must be at least 1")
-_AT_LEAST_0 = (lambda v: v >= 0, "must be at least 0")
-_POSITIVE = (lambda v: v > 0, "must be greater than 0")
-_FRACTION = (lambda v: 0 <= v <= 1, "must be in [0, 1]")
-_FRACTION_BELOW_1 = (lambda v: 0 <= v < 1, "must be in [0, 1)")
-_ALL_OR_AT_LEAST_1 = (lambda v: v == -1 or v >= 1, "must be -1 (all) or at least 1")
-_RULES: dict[str, tuple] = {
-    "tokenizer.vocab_size": _AT_LEAST_1, "tokenizer.min_frequency": _AT_LEAST_0,
-    "tokenizer.heldout_fraction": _FRACTION_BELOW_1,
-    "tokenizer.whole_tags": (lambda v: v in ("none", "numbers", "all"), "must be one of none, numbers, all"),
-    "pairs.pairs_per_group": _AT_LEAST_1, "pairs.val_fraction": _FRACTION_BELOW_1,
-    "pairs.augment_multi_member": _FRACTION, "pairs.drop_irrelevant": _FRACTION, "pairs.transplant_max": _AT_LEAST_0,
-    "pairs.generated_irrelevant": _FRACTION, "pairs.anchor_irrelevant": _FRACTION,
-    "pairs.generated_max_tags": _AT_LEAST_1,
-    "pairs.focus_keys_weight": _POSITIVE, "pairs.numeric_neighbours": _FRACTION,
-    "data.synthetic_tagsets": _AT_LEAST_0, "data.synthetic_irrelevant": _FRACTION,
-    "data.heldout_presets": _FRACTION_BELOW_1, "data.synthetic_irrelevant_max_tags": _AT_LEAST_1,
-    "model.hidden_size": _AT_LEAST_1, "model.num_layers": _AT_LEAST_1, "model.num_heads": _AT_LEAST_1,
-    "model.intermediate_size": _AT_LEAST_1, "model.max_seq_length": (lambda v: v >= 3, "must be at least 3"),
-    "model.dropout": _FRACTION_BELOW_1, "model.init_std": _POSITIVE,
-    "train.loss": (lambda v: v in LOSSES, "must be one of " + ", ".join(repr(x) for x in LOSSES)),
-    "train.batch_size": _AT_LEAST_1, "train.mini_batch_size": _AT_LEAST_1, "train.epochs": _POSITIVE,
-    "train.max_steps": _ALL_OR_AT_LEAST_1, "train.learning_rate": _POSITIVE, "train.warmup_ratio": _FRACTION,
-    "train.weight_decay": _AT_LEAST_0, "train.scale": _POSITIVE, "train.eval_steps": _AT_LEAST_1,
-    "train.eval_pairs": _ALL_OR_AT_LEAST_1, "train.save_steps": _AT_LEAST_1, "train.save_total_limit": _AT_LEAST_1,
-    "train.logging_steps": _AT_LEAST_1, "train.num_workers": _AT_LEAST_0,
-    "train.mixed_precision": (lambda v: v in ("no", "fp16", "bf16"), "must be 'no', 'fp16' or 'bf16'"),
-}
-
-
-def check_values(cfg: RunConfig) -> None:
-    """ConfigError (naming the key) for a value no run can use: a batch size of 0, a fraction of
-    1.5, an unknown loss, attention heads that do not divide the hidden size."""
-    for dotted, (ok, rule) in _RULES.items():
-        section, key = dotted.split(".")
-        value = getattr(getattr(cfg, section), key)
-        if not ok(value):
-            raise ConfigError(f"{dotted}: {rule}, got {value!r}")
-    if cfg.data.heldout_families:
-        from .irrelevant_tags import FAMILIES
-
-        unknown = [f for f in cfg.data.heldout_families if f not in FAMILIES]
-        if unknown:
-            raise ConfigError(f"data.heldout_families: unknown family {unknown[0]!r} "
-                              f"(known: {', '.join(sorted(FAMILIES))})")
-    m = cfg.model
-    if m.hidden_size % m.num_heads:
-        raise ConfigError(f"model.num_heads: must divide model.hidden_size={m.hidden_size}, got {m.num_heads}")
 
 
 def save_config(cfg: Any, path: str | Path) -> None:

@@ -33,9 +33,7 @@ def save_initial_model(tokenizer_dir: str | Path, cfg: ModelConfig | None, folde
 
     from .tokenizer import load_tokenizer
 
-    cfg = cfg or ModelConfig()
-    if cfg.hidden_size % cfg.num_heads:
-        raise InputError(f"model.num_heads={cfg.num_heads} must divide model.hidden_size={cfg.hidden_size}")
+    cfg = cfg or ModelConfig()  # checked on construction: heads divide the hidden size
     tok = load_tokenizer(tokenizer_dir)
     tok.model_max_length = cfg.max_seq_length
     bert_cfg = BertConfig(

@@ -303,9 +303,9 @@ CASES: list[Case] = [
     *_tagsets_cases("tokenizer", lambda b, t: ["tokenizer", t, "-o", b.out("tok")]),
     Case("tokenizer/output-is-a-file", lambda b: ["tokenizer", b.tagsets, "-o", b.text("tok")], "{bad}: is a file"),
     Case("tokenizer/vocab-size-zero", lambda b: ["tokenizer", b.tagsets, "-o", b.out("tok"), "--vocab-size", "0"],
-         "tokenizer.vocab_size: must be at least 1, got 0"),  # the flag is checked like the config key
+         "tokenizer.vocab_size: must be at least 55 (5 special tokens and 50 more), got 0"),  # the flag is checked like the config key
     Case("tokenizer/vocab-size-too-small", lambda b: ["tokenizer", b.tagsets, "-o", b.out("tok"), "--vocab-size", "10"],
-         "tokenizer.vocab_size=10 is too small"),
+         "tokenizer.vocab_size: must be at least 55 (5 special tokens and 50 more), got 10"),
     *_cfg_cases("tokenizer", lambda b, extra: ["tokenizer", b.tagsets, "-o", b.out("tok"), *extra]),
 
     # pairs

@@ -4,7 +4,7 @@ import pyarrow.parquet as pq
 import pytest
 
 from tagbert.config import PairsConfig
-from tagbert.errors import InputError
+from tagbert.errors import ConfigError, InputError
 from tagbert.pairs import build_pairs, group_tagsets, load_pairs
 from tagbert.relevance import KeyMatcher
 from tagbert.tags import Tagset, parse
@@ -116,10 +116,10 @@ def test_irrelevant_variation_changes_only_irrelevant_tags(tagsets):
 
 
 def test_bad_config_and_missing_input(tagsets, tmp_path):
-    with pytest.raises(InputError):
-        build_pairs(tagsets, tmp_path / "p", PairsConfig(pairs_per_group=0))
-    with pytest.raises(InputError):
-        build_pairs(tagsets, tmp_path / "p", PairsConfig(val_fraction=1.0))
+    with pytest.raises(ConfigError, match="pairs.pairs_per_group: must be at least 1, got 0"):
+        PairsConfig(pairs_per_group=0)  # checked where the config is built, before any work
+    with pytest.raises(ConfigError, match=r"pairs.val_fraction: must be in \[0, 1\), got 1.0"):
+        PairsConfig(val_fraction=1.0)
     with pytest.raises(InputError):
         build_pairs(tmp_path / "nope.parquet", tmp_path / "p")
     with pytest.raises(InputError):

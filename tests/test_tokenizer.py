@@ -4,7 +4,7 @@ import random
 import pytest
 
 from tagbert.config import TokenizerConfig
-from tagbert.errors import InputError
+from tagbert.errors import ConfigError, InputError
 from tagbert.tokenizer import (SPECIAL_TOKENS, build_tokenizer_model, load_tokenizer, train_tokenizer,
                                train_wordpiece, word_counts)
 
@@ -98,8 +98,8 @@ def test_bad_inputs(tmp_path, trained):
     tagsets, _, _ = trained
     with pytest.raises(InputError):
         train_tokenizer(tmp_path / "missing.parquet", tmp_path / "t")
-    with pytest.raises(InputError):
-        train_tokenizer(tagsets, tmp_path / "t", TokenizerConfig(vocab_size=10))
+    with pytest.raises(ConfigError, match="tokenizer.vocab_size: must be at least 55"):
+        TokenizerConfig(vocab_size=10)  # checked where the config is built, before any work
     with pytest.raises(InputError):
         load_tokenizer(tmp_path)
     assert not (tmp_path / "t").exists()

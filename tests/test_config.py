@@ -1,0 +1,36 @@
+"""Config values are checked once, where each config dataclass is built."""
+from pathlib import Path
+
+import pytest
+
+from tagbert.config import (DataConfig, ModelConfig, PairsConfig, RunConfig, TokenizerConfig, TrainConfig,
+                            load_config)
+from tagbert.errors import ConfigError
+
+CONFIGS = Path(__file__).resolve().parents[1] / "configs"
+
+
+@pytest.mark.parametrize("cls, kwargs, message", [
+    (TokenizerConfig, {"whole_tags": "some"}, "tokenizer.whole_tags: must be one of 'none', 'numbers', 'all'"),
+    (PairsConfig, {"numeric_neighbours": 1.5}, r"pairs.numeric_neighbours: must be in \[0, 1\], got 1.5"),
+    (DataConfig, {"heldout_families": ["atlantis"]}, "data.heldout_families: unknown family 'atlantis'"),
+    (ModelConfig, {"hidden_size": 144, "num_heads": 5}, "model.num_heads: must divide model.hidden_size=144"),
+    (TrainConfig, {"mixed_precision": "fp8"}, "train.mixed_precision: must be one of 'no', 'fp16', 'bf16'"),
+])
+def test_a_section_checks_its_values_when_built(cls, kwargs, message):
+    with pytest.raises(ConfigError, match=message):
+        cls(**kwargs)
+
+
+def test_training_on_hard_negatives_needs_pairs_with_them():
+    with pytest.raises(ConfigError, match="train.hard_negatives: needs pairs.hard_negatives: true"):
+        RunConfig(train=TrainConfig(hard_negatives=True))
+    with pytest.raises(ConfigError, match="train.hard_negatives: needs pairs.hard_negatives"):
+        load_config(CONFIGS / "cpu.yaml", ["pairs.hard_negatives=false"])
+    # the other way round is fine: the loss simply does not read the negative column
+    assert not load_config(CONFIGS / "cpu.yaml", ["train.hard_negatives=false"]).train.hard_negatives
+
+
+@pytest.mark.parametrize("config", sorted(p.name for p in CONFIGS.glob("*.yaml")))
+def test_every_shipped_config_passes_its_checks(config):
+    assert isinstance(load_config(CONFIGS / config), RunConfig)
