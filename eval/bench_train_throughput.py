@@ -48,7 +48,10 @@ def trainer_seconds_per_step(cfg, steps: int) -> float:
 
     from transformers import TrainerCallback
 
-    from tagbert.training import build_trainer, run_files
+    import dataclasses
+
+    from tagbert.runs import RunFolder
+    from tagbert.training import build_trainer
 
     cfg = copy.deepcopy(cfg)
     t = cfg.train
@@ -60,8 +63,8 @@ def trainer_seconds_per_step(cfg, steps: int) -> float:
             ends.append(time.perf_counter())
 
     with tempfile.TemporaryDirectory() as tmp:
-        paths = dict(run_files(cfg), checkpoints=Path(tmp) / "checkpoints")
-        trainer, _, _ = build_trainer(cfg, paths, callbacks=[StepClock()])
+        run = dataclasses.replace(RunFolder.of(cfg), checkpoints=Path(tmp) / "checkpoints")
+        trainer, _, _ = build_trainer(cfg, run, callbacks=[StepClock()])
         trainer.train()
     return (ends[-1] - ends[0]) / (len(ends) - 1)
 
@@ -79,17 +82,18 @@ def main() -> int:
 
     from tagbert.config import load_config
     from tagbert.model import build_model, quiet_transformers
-    from tagbert.training import build_loss, load_split, run_files
+    from tagbert.runs import RunFolder
+    from tagbert.training import build_loss, load_split
 
     quiet_transformers()
     cfg = load_config(args.config, args.overrides)
     if args.batch:
         cfg.train.batch_size = args.batch
     batch = cfg.train.batch_size
-    paths = run_files(cfg)
-    model = build_model(paths["tokenizer"], cfg.model)
+    run = RunFolder.of(cfg)
+    model = build_model(run.tokenizer, cfg.model)
     model.train()  # as the trainer has it: from_pretrained leaves the BERT in eval mode (no dropout)
-    ds = load_split(paths["pairs"], "train", cfg.train.hard_negatives)
+    ds = load_split(run.pairs, "train", cfg.train.hard_negatives)
     cols = [c for c in ("anchor", "positive", "negative") if c in ds.column_names]
     loss_fn = build_loss(model, cfg, world_size=1)
     opt = torch.optim.AdamW(model.parameters(), lr=1e-4)

@@ -1,8 +1,8 @@
 """The data half of the pipeline in one call: OSM files (+ synthetic presets) -> corpus ->
 tokenizer -> pairs.
 
-Each stage writes its file or folder under the run directory (``data.out_dir``) and the next one
-reads it, exactly as the separate CLI commands do.
+Each stage writes its file or folder under the run directory (``data.out_dir``, laid out by
+:mod:`tagbert.runs`) and the next one reads it, exactly as the separate CLI commands do.
 """
 from __future__ import annotations
 
@@ -10,6 +10,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from .config import RunConfig, save_config
+from .runs import RunFolder
 
 
 @dataclass
@@ -36,26 +37,20 @@ class PrepareSummary:
         return "\n".join(lines)
 
 
-def run_paths(cfg: RunConfig) -> dict[str, Path]:
-    root = Path(cfg.data.out_dir)
-    return {"root": root, "tagsets": root / "tagsets.parquet", "tokenizer": root / "tokenizer",
-            "pairs": root / "pairs", "model": root / "model"}
-
-
 def prepare(cfg: RunConfig, *, progress: bool = True) -> PrepareSummary:
     from .corpus import irrelevant_generator, write_corpus
     from .pairs import build_pairs
     from .relevance import KeyMatcher
     from .tokenizer import train_tokenizer
 
-    paths = run_paths(cfg)
-    paths["root"].mkdir(parents=True, exist_ok=True)
-    save_config(cfg, paths["root"] / "prepare_config.yaml")
+    run = RunFolder.of(cfg)
+    run.root.mkdir(parents=True, exist_ok=True)
+    save_config(cfg, run.prepare_config)
     matcher = KeyMatcher.from_config(cfg.relevance)
-    ex = write_corpus(cfg.data, paths["tagsets"], matcher=matcher, progress=progress)
-    tok = train_tokenizer(paths["tagsets"], paths["tokenizer"], cfg.tokenizer, progress=progress)
+    run.record_relevance(cfg)
+    ex = write_corpus(cfg.data, run.tagsets, matcher=matcher, progress=progress)
+    tok = train_tokenizer(run.tagsets, run.tokenizer, cfg.tokenizer, progress=progress)
     generator = irrelevant_generator(cfg.data, matcher) if (cfg.pairs.generated_irrelevant
                                                             or cfg.pairs.anchor_irrelevant) else None
-    pairs = build_pairs(paths["tagsets"], paths["pairs"], cfg.pairs, matcher, generator=generator,
-                        progress=progress)
-    return PrepareSummary(paths["root"], ex, tok, pairs)
+    pairs = build_pairs(run.tagsets, run.pairs, cfg.pairs, matcher, generator=generator, progress=progress)
+    return PrepareSummary(run.root, ex, tok, pairs)

@@ -35,10 +35,12 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         from tagbert.config import load_config
-        from tagbert.training import pretrain, require_inputs, run_files
+        from tagbert.runs import RunFolder
 
         cfg = load_config(args.config, args.overrides)
-        require_inputs(run_files(cfg))  # an unprepared run fails before torch & co. load (seconds)
+        RunFolder.of(cfg).require_prepared()  # an unprepared run fails before torch & co. load (seconds)
+        from tagbert.training import pretrain
+
         model_dir = pretrain(cfg, resume=args.resume, progress=not args.no_progress)
     except (TagbertError, OSError, UnicodeDecodeError) as e:
         if args.debug:

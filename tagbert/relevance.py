@@ -91,6 +91,12 @@ def read_pattern_file(path: str | Path | None = None) -> list[str]:
     return out
 
 
+def relevance_patterns(cfg) -> list[str]:
+    """The key patterns a RelevanceConfig means: ``file`` (else the bundled list) replaces the
+    list, ``extra`` adds patterns, ``keep`` adds ``!`` exceptions."""
+    return read_pattern_file(cfg.file) + list(cfg.extra) + ["!" + k for k in cfg.keep]
+
+
 @dataclass(frozen=True)
 class KeyMatcher:
     """Decides for each key whether it is irrelevant. Build with ``KeyMatcher.default()`` or
@@ -113,10 +119,8 @@ class KeyMatcher:
 
     @classmethod
     def from_config(cls, cfg) -> "KeyMatcher":
-        """``cfg`` is a RelevanceConfig: ``file`` replaces the list, ``extra`` adds patterns,
-        ``keep`` adds exceptions."""
-        pats = read_pattern_file(cfg.file) + list(cfg.extra) + ["!" + k for k in cfg.keep]
-        return cls.from_patterns(pats)
+        """``cfg`` is a RelevanceConfig (see :func:`relevance_patterns`)."""
+        return cls.from_patterns(relevance_patterns(cfg))
 
     def is_irrelevant(self, key: str) -> bool:
         return self.irrelevant.match(key) and not self.keep.match(key)

@@ -1,7 +1,7 @@
 """Pretraining machinery: data, loss, sentence-transformers trainer, logs, plot and model card.
 
 ``tagbert/pretrain.py`` is the thin entry point (config -> ``pretrain``); everything it wires lives
-here so it can be tested without a subprocess.
+here so it can be tested without a subprocess. Where each file goes is :mod:`tagbert.runs`.
 """
 from __future__ import annotations
 
@@ -13,23 +13,13 @@ import sys
 import time
 from pathlib import Path
 
-from .config import RunConfig, save_config, to_dict
+from .config import RunConfig, save_config
 from .errors import InputError
-
-CHECKPOINTS = "checkpoints"
-
-
-# -- run directory ------------------------------------------------------------------------------------
-def run_files(cfg: RunConfig) -> dict[str, Path]:
-    from .prepare import run_paths
-
-    paths = run_paths(cfg)
-    root = paths["root"]
-    paths.update(checkpoints=root / CHECKPOINTS, log=root / "train_log.jsonl", plot=root / "loss.png",
-                 config=root / "pretrain_config.yaml", results=root / "results.json")
-    return paths
+from .model_card import write_model_card
+from .runs import RunFolder
 
 
+# -- checkpoints --------------------------------------------------------------------------------------
 # files transformers writes into every checkpoint, trainer_state.json last; a folder that lacks
 # one of them, or whose trainer_state.json does not parse, was cut off while being saved
 CHECKPOINT_FILES = ("model.safetensors", "optimizer.pt", "scheduler.pt", "trainer_state.json")
@@ -78,39 +68,6 @@ def find_checkpoints(checkpoints: Path, world: int = 1) -> tuple[Path | None, li
     return None, incomplete
 
 
-def _truncate_log(log: Path, step: int) -> None:
-    """Drop the log rows written after ``step`` (by a run that was killed later), so the resumed
-    run's rows follow on without duplicates; a row cut off by the kill goes too."""
-    from .io import read_jsonl, write_text
-
-    if log.is_file():
-        keep = [r for r in read_jsonl(log) if isinstance(r.get("step"), int) and r["step"] <= step]
-        write_text(log, "".join(json.dumps(r) + "\n" for r in keep))
-
-
-def require_inputs(paths: dict[str, Path]) -> None:
-    for what, need in (("tokenizer", "tokenizer.json"), ("pairs", "train.parquet")):
-        if not paths[what].exists():
-            raise InputError(f"{paths[what]} not found: run 'tagbert prepare --config CONFIG' first "
-                             f"(or ./scripts/quickstart.sh)")
-        if not (paths[what] / need).is_file():
-            raise InputError(f"{paths[what]}: no {need} in it; run 'tagbert prepare --config CONFIG' first")
-
-
-def _log_callback(log_path: Path, is_main: bool):
-    from transformers import TrainerCallback
-
-    class JsonlLog(TrainerCallback):
-        """Appends every logged metric dict (with its step) to train_log.jsonl."""
-
-        def on_log(self, args, state, control, logs=None, **kwargs):
-            if is_main and logs:
-                with log_path.open("a", encoding="utf-8") as f:
-                    f.write(json.dumps({"step": state.global_step, "epoch": state.epoch, **logs}) + "\n")
-
-    return JsonlLog()
-
-
 def build_loss(model, cfg: RunConfig, world_size: int):
     from .loss import CachedGroupMaskedMNRL, GroupMaskedMNRL
 
@@ -146,39 +103,39 @@ def pretrain(cfg: RunConfig, *, resume: bool = False, progress: bool = True) -> 
 
     state = PartialState(cpu=not torch.cuda.is_available())  # else torchrun on CPUs looks single-process
     world, is_main = state.num_processes, state.is_main_process
-    paths = run_files(cfg)
-    ckpt = _check_run(cfg, paths, world, resume)
+    run = RunFolder.of(cfg)
+    ckpt = _check_run(cfg, run, world, resume)
     _note_threads(world, is_main)
     state.wait_for_everyone()  # every rank has looked before rank 0 removes anything
     if is_main:
-        _prepare_run_folder(cfg, paths, resume, ckpt, world)
+        _prepare_run_folder(cfg, run, resume, ckpt, world)
     state.wait_for_everyone()
     _quiet(progress)
-    trainer, model, has_val = build_trainer(cfg, paths, world=world, is_main=is_main, progress=progress,
-                                            callbacks=[_log_callback(paths["log"], is_main)], state=state)
+    trainer, model, has_val = build_trainer(cfg, run, world=world, is_main=is_main, progress=progress,
+                                            callbacks=[log_history_callback(run.train_log, is_main)], state=state)
     started = time.time()
     trainer.train(resume_from_checkpoint=str(ckpt) if ckpt else None)
     seconds = time.time() - started
     final_eval = _final_eval(trainer) if has_val else {}
     state.wait_for_everyone()
     if is_main:
-        _write_outputs(model, trainer, cfg, paths, seconds, final_eval, world)
-    return paths["model"]
+        _write_outputs(model, trainer, cfg, run, seconds, final_eval, world)
+    return run.model
 
 
-def _check_run(cfg: RunConfig, paths: dict[str, Path], world: int, resume: bool) -> Path | None:
+def _check_run(cfg: RunConfig, run: RunFolder, world: int, resume: bool) -> Path | None:
     """Inputs are there, the batch splits over the processes; with ``resume``, the checkpoint to
     resume from. A run that fails here prints only the error line."""
     t = cfg.train
     if t.batch_size % world:
         raise InputError(f"train.batch_size={t.batch_size} must divide evenly over {world} processes")
-    require_inputs(paths)
+    run.require_prepared()
     if not resume:
         return None
-    ckpt, incomplete = find_checkpoints(paths["checkpoints"], world)
+    ckpt, incomplete = find_checkpoints(run.checkpoints, world)
     if ckpt is None:
         what = f" (only incomplete ones: {', '.join(p.name for p in incomplete)})" if incomplete else ""
-        raise InputError(f"--resume: no complete checkpoint under {paths['checkpoints']}{what}")
+        raise InputError(f"--resume: no complete checkpoint under {run.checkpoints}{what}")
     return ckpt
 
 
@@ -192,23 +149,44 @@ def _note_threads(world: int, is_main: bool) -> None:
               file=sys.stderr)
 
 
-def _prepare_run_folder(cfg: RunConfig, paths: dict[str, Path], resume: bool, ckpt: Path | None,
-                        world: int) -> None:
+def _prepare_run_folder(cfg: RunConfig, run: RunFolder, resume: bool, ckpt: Path | None, world: int) -> None:
     """Rank 0: record the config; a fresh run clears old logs and checkpoints, a resumed one drops
-    incomplete checkpoints and the log rows after its step."""
-    paths["root"].mkdir(parents=True, exist_ok=True)
-    save_config(cfg, paths["config"])
+    incomplete checkpoints and writes the log as the checkpoint's own history (the rows a killed
+    run logged after it go)."""
+    run.root.mkdir(parents=True, exist_ok=True)
+    save_config(cfg, run.pretrain_config)
     if not resume:
-        paths["log"].unlink(missing_ok=True)
-        shutil.rmtree(paths["checkpoints"], ignore_errors=True)
+        run.train_log.unlink(missing_ok=True)
+        shutil.rmtree(run.checkpoints, ignore_errors=True)
         return
     step = _checkpoint_step(ckpt)
-    _, incomplete = find_checkpoints(paths["checkpoints"], world)
+    _, incomplete = find_checkpoints(run.checkpoints, world)
     for p in incomplete:
         print(f"[tagbert] removing {p.name}: incomplete (the run was stopped while saving it)", file=sys.stderr)
         shutil.rmtree(p, ignore_errors=True)
-    _truncate_log(paths["log"], step)
+    state = json.loads((ckpt / "trainer_state.json").read_text(encoding="utf-8"))
+    write_log_history(run.train_log, state.get("log_history", []))
     print(f"[tagbert] resuming from {ckpt} at step {step}", file=sys.stderr)
+
+
+def write_log_history(path: Path, history: list[dict]) -> None:
+    """``train_log.jsonl``: the trainer's ``state.log_history``, one JSON row per logged step."""
+    from .io import write_text
+
+    write_text(path, "".join(json.dumps(row) + "\n" for row in history))
+
+
+def log_history_callback(path: Path, is_main: bool = True):
+    """A callback that keeps ``train_log.jsonl`` equal to ``state.log_history`` (which
+    transformers restores on resume), rewritten at every log so that a long run can be watched."""
+    from transformers import TrainerCallback
+
+    class LogHistoryFile(TrainerCallback):
+        def on_log(self, args, state, control, logs=None, **kwargs):
+            if is_main:
+                write_log_history(path, state.log_history)
+
+    return LogHistoryFile()
 
 
 def _quiet(progress: bool) -> None:
@@ -221,7 +199,7 @@ def _quiet(progress: bool) -> None:
         datasets.disable_progress_bars()
 
 
-def _initial_model(cfg: RunConfig, paths: dict[str, Path], world: int, is_main: bool, state=None):
+def _initial_model(cfg: RunConfig, run: RunFolder, world: int, is_main: bool, state=None):
     """The freshly initialised model (``train.seed``). With several processes rank 0 writes the
     initial weights to the run folder and every rank loads the same ones (transformers writes
     checkpoints on rank 0 only)."""
@@ -231,23 +209,23 @@ def _initial_model(cfg: RunConfig, paths: dict[str, Path], world: int, is_main: 
 
     torch.manual_seed(cfg.train.seed)
     if world == 1:
-        return build_model(paths["tokenizer"], cfg.model, seed=cfg.train.seed)
-    init_dir = paths["root"] / "init"
+        return build_model(run.tokenizer, cfg.model, seed=cfg.train.seed)
+    init_dir = run.root / "init"
     if is_main:
         from .io import atomic_path
 
         with atomic_path(init_dir, is_dir=True) as tmp:
-            save_initial_model(paths["tokenizer"], cfg.model, tmp, seed=cfg.train.seed)
+            save_initial_model(run.tokenizer, cfg.model, tmp, seed=cfg.train.seed)
     state.wait_for_everyone()
     return model_from_folder(init_dir, cfg.model)
 
 
-def _datasets(cfg: RunConfig, paths: dict[str, Path], world: int):
+def _datasets(cfg: RunConfig, run: RunFolder, world: int):
     """Training pairs, and the validation pairs (``train.eval_pairs`` of them), or None when there
     are too few held-out pairs for one in-batch evaluation."""
     t = cfg.train
-    train_ds = load_split(paths["pairs"], "train", t.hard_negatives)
-    val_ds = load_split(paths["pairs"], "validation", t.hard_negatives)
+    train_ds = load_split(run.pairs, "train", t.hard_negatives)
+    val_ds = load_split(run.pairs, "validation", t.hard_negatives)
     if 0 < t.eval_pairs < len(val_ds):
         val_ds = val_ds.shuffle(seed=t.seed).select(range(t.eval_pairs))
     if len(val_ds) < per_device_batch(t, world):
@@ -255,21 +233,21 @@ def _datasets(cfg: RunConfig, paths: dict[str, Path], world: int):
     return train_ds, val_ds
 
 
-def build_trainer(cfg: RunConfig, paths: dict[str, Path], *, world: int = 1, is_main: bool = True,
+def build_trainer(cfg: RunConfig, run: RunFolder, *, world: int = 1, is_main: bool = True,
                   progress: bool = False, callbacks=(), state=None):
     """The sentence-transformers trainer of a run, as ``pretrain`` runs it: initial model, pair
     datasets, group-masked loss, training arguments (``eval/bench_train_throughput.py`` times its
     steps). Returns (trainer, model, has_validation)."""
     from sentence_transformers import SentenceTransformerTrainer, SentenceTransformerTrainingArguments
 
-    model = _initial_model(cfg, paths, world, is_main, state)
-    train_ds, val_ds = _datasets(cfg, paths, world)
+    model = _initial_model(cfg, run, world, is_main, state)
+    train_ds, val_ds = _datasets(cfg, run, world)
     # a fixed widget example for the checkpoints' generated cards, so sentence-transformers does
     # not sample one with its own progress bar (shown even with --no-progress)
     model.model_card_data.widget = [{"source_sentence": "highway=primary;lanes=2;oneway=yes",
                                      "sentences": ["highway=primary;lanes=2;oneway=yes;name=Mannerheimintie",
                                                    "highway=primary;lanes=3;oneway=yes"]}]
-    args = _training_args(SentenceTransformerTrainingArguments, paths, cfg.train, per_device_batch(cfg.train, world),
+    args = _training_args(SentenceTransformerTrainingArguments, run, cfg.train, per_device_batch(cfg.train, world),
                           val_ds, progress)
     trainer = SentenceTransformerTrainer(model=model, args=args, train_dataset=train_ds, eval_dataset=val_ds,
                                          loss=build_loss(model, cfg, world), callbacks=list(callbacks))
@@ -285,19 +263,20 @@ def _final_eval(trainer) -> dict:
     return trainer.evaluate()
 
 
-def _write_outputs(model, trainer, cfg: RunConfig, paths: dict[str, Path], seconds: float, final_eval: dict,
+def _write_outputs(model, trainer, cfg: RunConfig, run: RunFolder, seconds: float, final_eval: dict,
                    world: int) -> None:
     """Loss plot, results.json (losses, held-out triplets, probe panel) and the model folder."""
     from .evaluation.figures import plot_losses
     from .evaluation.probes import quick_probes
     from .evaluation.triplets import heldout_triplets
-    from .io import atomic_path, read_jsonl, write_text
+    from .io import atomic_path, write_text
 
     t = cfg.train
-    rows = read_jsonl(paths["log"])
+    rows = trainer.state.log_history
+    write_log_history(run.train_log, rows)
     # chance level: every candidate equally likely (a hard negative per row doubles the candidates)
     chance = math.log(t.batch_size * (2 if t.hard_negatives else 1))
-    plot_losses(rows, paths["plot"], chance)
+    plot_losses(rows, run.loss_plot, chance)
 
     def embed(texts):
         return model.encode(texts, batch_size=256, convert_to_numpy=True, show_progress_bar=False)
@@ -309,19 +288,19 @@ def _write_outputs(model, trainer, cfg: RunConfig, paths: dict[str, Path], secon
         "first_train_loss": train_losses[0] if train_losses else None,
         "final_train_loss": train_losses[-1] if train_losses else None,
         "final_validation_loss": final_eval.get("eval_loss"),
-        "heldout_one_edit_triplets": heldout_triplets(embed, paths["pairs"], seed=t.seed),
+        "heldout_one_edit_triplets": heldout_triplets(embed, run.pairs, seed=t.seed),
         "probes": quick_probes(embed),
     }
-    write_text(paths["results"], json.dumps(results, indent=2))
-    with atomic_path(paths["model"], is_dir=True) as tmp:
+    write_text(run.results, json.dumps(results, indent=2))
+    with atomic_path(run.model, is_dir=True) as tmp:
         model.save(str(tmp), create_model_card=False)
-        write_model_card(tmp, cfg, results, paths)
-        for extra in ("plot", "log", "config"):
-            if paths[extra].exists():
-                shutil.copy2(paths[extra], tmp / paths[extra].name)
+        write_model_card(tmp, cfg, results, run)
+        for extra in (run.loss_plot, run.train_log, run.pretrain_config):
+            if extra.exists():
+                shutil.copy2(extra, tmp / extra.name)
 
 
-def _training_args(cls, paths, t, per_device, val_ds, progress):
+def _training_args(cls, run: RunFolder, t, per_device, val_ds, progress):
     import torch
 
     from .sampler import LengthSortedBatchSampler
@@ -332,7 +311,7 @@ def _training_args(cls, paths, t, per_device, val_ds, progress):
               f"this CPU run trains in float32", file=sys.stderr)
     return cls(
         fp16=gpu and t.mixed_precision == "fp16", bf16=gpu and t.mixed_precision == "bf16",
-        output_dir=str(paths["checkpoints"]),
+        output_dir=str(run.checkpoints),
         num_train_epochs=t.epochs, max_steps=t.max_steps,
         per_device_train_batch_size=per_device, per_device_eval_batch_size=per_device,
         learning_rate=t.learning_rate, warmup_steps=t.warmup_ratio, lr_scheduler_type="linear",  # float < 1: a ratio
@@ -344,64 +323,3 @@ def _training_args(cls, paths, t, per_device, val_ds, progress):
         batch_sampler=LengthSortedBatchSampler, disable_tqdm=not progress,
         use_cpu=not gpu,
     )
-
-
-# -- model card ---------------------------------------------------------------------------------------
-def _template_path() -> Path:
-    return Path(__file__).resolve().parent.parent / "model_cards" / "tagbert.md"
-
-
-def write_model_card(folder: Path, cfg: RunConfig, results: dict, paths: dict[str, Path]) -> Path:
-    """Fill model_cards/tagbert.md with this run's data counts, config and results."""
-    import yaml
-
-    tpl = _template_path()
-    if not tpl.is_file():
-        raise InputError(f"model card template not found: {tpl}")
-    pairs_meta = json.loads((paths["pairs"] / "meta.json").read_text())
-    tok_meta = json.loads((paths["tokenizer"] / "tagbert_tokenizer.json").read_text())["report"]
-    probes = "\n".join(f"| {p['probe']} | {p['kind']} | {p['cosine']:.3f} |" for p in results["probes"])
-    values = {
-        "hidden_size": cfg.model.hidden_size, "num_layers": cfg.model.num_layers, "num_heads": cfg.model.num_heads,
-        "max_seq_length": cfg.model.max_seq_length, "vocab_size": tok_meta["vocab_size"],
-        "unk_rate": f"{tok_meta['unk_rate']:.4%}", "tokens_per_tagset": f"{tok_meta['mean_tokens_per_tagset']:.1f}",
-        "tagsets": f"{pairs_meta['tagsets']:,}", "groups": f"{pairs_meta['groups']:,}",
-        "train_groups": f"{pairs_meta['train_groups']:,}", "validation_groups": f"{pairs_meta['validation_groups']:,}",
-        "train_pairs": f"{pairs_meta['train_pairs']:,}", "validation_pairs": f"{pairs_meta['validation_pairs']:,}",
-        "inputs": ", ".join(cfg.data.inputs), "sources": _source_counts(paths["tagsets"]),
-        "batch_size": cfg.train.batch_size, "loss": cfg.train.loss,
-        "hard_negatives": "yes" if cfg.train.hard_negatives else "no",
-        "global_steps": results["global_steps"], "train_seconds": results["train_seconds"],
-        "ln_batch": f"{results['chance_loss']:.3f}",
-        "final_train_loss": _fmt(results["final_train_loss"]), "final_validation_loss": _fmt(results["final_validation_loss"]),
-        "triplets": _triplet_text(results.get("heldout_one_edit_triplets")),
-        "probes_table": probes, "config_yaml": yaml.safe_dump(to_dict(cfg), sort_keys=False).strip(),
-    }
-    text = tpl.read_text(encoding="utf-8")
-    for k, v in values.items():
-        text = text.replace("{{" + k + "}}", str(v))
-    out = folder / "README.md"
-    out.write_text(text, encoding="utf-8")
-    return out
-
-
-def _source_counts(tagsets: Path) -> str:
-    from collections import Counter
-
-    from .corpus import read_sources
-
-    if not tagsets.is_file():
-        return "n/a"
-    return ", ".join(f"{n:,} {src}" for src, n in sorted(Counter(read_sources(tagsets)).items()))
-
-
-def _triplet_text(t: dict | None) -> str:
-    if not t:
-        return "not measured (the pair dataset has no hard negatives; build it with pairs.hard_negatives=true)"
-    return (f"on {t['triplets']:,} held-out triplets, an irrelevant edit stayed closer than a one-tag meaningful "
-            f"edit {t['triplet_accuracy']:.1%} of the time (mean cosine {t['mean_cos_irrelevant_edit']:.3f} vs "
-            f"{t['mean_cos_meaningful_edit']:.3f})")
-
-
-def _fmt(x) -> str:
-    return "n/a" if x is None else f"{x:.4f}"

@@ -211,16 +211,15 @@ class TrainedModel(Writer):
     name, dest, missing = "training._write_outputs", "model", "model folder not found"
 
     def _paths(self, dest):
+        import dataclasses
+
         from tagbert.config import RunConfig
-        from tagbert.training import run_files
+        from tagbert.runs import RunFolder
 
         cfg = RunConfig()
         cfg.data.out_dir = str(dest.parent)
-        paths = run_files(cfg)
-        paths.update(self.ctx["training_inputs"])
-        paths["model"] = dest
-        paths["log"].write_text('{"step": 1, "loss": 3.0}\n{"step": 2, "loss": 2.5, "eval_loss": 2.7}\n')
-        return cfg, paths
+        run = dataclasses.replace(RunFolder.of(cfg), model=dest, **self.ctx["training_inputs"])
+        return cfg, run
 
     def write(self, dest, version):
         from tagbert import training
@@ -232,7 +231,8 @@ class TrainedModel(Writer):
             with __import__("torch").no_grad():
                 for p in model.parameters():
                     p.add_(0.01)
-        trainer = types.SimpleNamespace(state=types.SimpleNamespace(global_step=2 + version))
+        history = [{"step": 1, "loss": 3.0}, {"step": 2, "loss": 2.5, "eval_loss": 2.7}]
+        trainer = types.SimpleNamespace(state=types.SimpleNamespace(global_step=2 + version, log_history=history))
         training._write_outputs(model, trainer, cfg, paths, 1.0, {"eval_loss": 2.7}, 1)
 
     def crash(self, mp, exc):

@@ -292,3 +292,33 @@ def test_irrelevant_share_is_plausible(default, helsinki):
         assert default.is_relevant(k), k
     for k in ("name", "addr:street", "website", "phone", "source", "wikidata"):
         assert default.is_irrelevant(k), k
+
+
+def test_a_run_keeps_the_relevance_it_was_prepared_with(tmp_path):
+    """The run folder records the effective key patterns; editing or removing the run's own
+    relevance file afterwards does not change what evaluation calls relevant."""
+    from tagbert.runs import RunFolder
+
+    keys = tmp_path / "keys.txt"
+    keys.write_text("name\nsurface\n")
+    cfg = load_config(None, [f"relevance.file={keys}", "relevance.extra=[colour]", "relevance.keep=[name:en]",
+                             f"data.out_dir={tmp_path / 'run'}"])
+    run = RunFolder.of(cfg)
+    run.root.mkdir()
+    run.record_relevance(cfg)
+    keys.write_text("highway\n")          # the file changes after prepare ...
+    m = run.matcher()
+    assert m.is_irrelevant("surface") and m.is_irrelevant("colour") and m.is_irrelevant("name")
+    assert m.is_relevant("highway") and m.is_relevant("name:en")
+    keys.unlink()                         # ... or goes
+    assert run.matcher().is_irrelevant("surface")
+
+
+def test_a_run_without_a_relevance_record_reads_its_config_or_the_bundled_list(tmp_path):
+    from tagbert.config import save_config
+    from tagbert.runs import RunFolder
+
+    run = RunFolder.at(tmp_path)
+    assert run.matcher().is_irrelevant("name") and run.matcher().is_relevant("surface")
+    save_config(load_config(None, ["relevance.extra=[surface]"]), run.prepare_config)
+    assert run.matcher().is_irrelevant("surface")

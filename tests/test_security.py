@@ -501,8 +501,8 @@ def test_config_strings_and_data_cannot_move_writes_outside_out_dir(sandbox):
     """Only data.out_dir chooses where a run writes; '../' in the other config strings (input
     paths, the relevance file, key patterns) and in tag keys and values changes nothing."""
     from tagbert.config import load_config
-    from tagbert.prepare import prepare, run_paths
-    from tagbert.training import run_files
+    from tagbert.prepare import prepare
+    from tagbert.runs import RunFolder
 
     inputs = sandbox.box / "in"
     inputs.mkdir()
@@ -518,12 +518,13 @@ def test_config_strings_and_data_cannot_move_writes_outside_out_dir(sandbox):
         "pairs": {"pairs_per_group": 2, "val_fraction": 0.0},
     }))
     cfg = load_config(cfg_file)
-    for p in list(run_paths(cfg).values()) + list(run_files(cfg).values()):
+    for p in RunFolder.of(cfg).paths():
         assert Path(os.path.abspath(p)) == sandbox.out or sandbox.out in Path(os.path.abspath(p)).parents, p
     before = _tree(sandbox.root, skip=sandbox.out)
     prepare(cfg, progress=False)
     assert _tree(sandbox.root, skip=sandbox.out) == before
-    assert {p.name for p in sandbox.out.iterdir()} == {"prepare_config.yaml", "tagsets.parquet", "tokenizer", "pairs"}
+    assert {p.name for p in sandbox.out.iterdir()} == {"prepare_config.yaml", "relevance.txt", "tagsets.parquet",
+                                                       "tokenizer", "pairs"}
 
 
 def test_hostile_tagsets_metadata_and_tags_stay_inside(sandbox, bundled_tagsets_path):

@@ -1,0 +1,101 @@
+"""The run folder (``data.out_dir``): one place that knows what prepare, training, evaluation and
+the model card read and write there.
+
+::
+
+    prepare_config.yaml   the config ``tagbert prepare`` ran with
+    relevance.txt         the irrelevant-key patterns the run was prepared with (``!`` = kept)
+    tagsets.parquet       the corpus (tagbert.corpus)
+    tokenizer/            the WordPiece tokenizer (tagbert.tokenizer)
+    pairs/                train/validation pairs and groups.parquet (tagbert.pairs)
+    pretrain_config.yaml  the config training ran with
+    train_log.jsonl       trainer.state.log_history: every logged training and validation metric
+    loss.png              both loss curves against ln(batch)
+    results.json          losses, held-out triplets, probe panel
+    checkpoints/          the newest train.save_total_limit checkpoints
+    model/                the final model folder (sentence-transformers layout, model card)
+
+The relevance definition travels with the run: evaluation reads ``relevance.txt``, so a run
+prepared with ``relevance.extra`` or its own ``relevance.file`` is measured with the meaning of
+"relevant" it was trained on, even after that file changed or moved.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from .errors import InputError
+
+RELEVANCE_FILE = "relevance.txt"
+
+
+@dataclass(frozen=True)
+class RunFolder:
+    root: Path
+    tagsets: Path
+    tokenizer: Path
+    pairs: Path
+    model: Path
+    prepare_config: Path
+    relevance: Path
+    pretrain_config: Path
+    train_log: Path
+    loss_plot: Path
+    results: Path
+    checkpoints: Path
+
+    @classmethod
+    def at(cls, root: str | Path) -> "RunFolder":
+        r = Path(root)
+        return cls(root=r, tagsets=r / "tagsets.parquet", tokenizer=r / "tokenizer", pairs=r / "pairs",
+                   model=r / "model", prepare_config=r / "prepare_config.yaml", relevance=r / RELEVANCE_FILE,
+                   pretrain_config=r / "pretrain_config.yaml", train_log=r / "train_log.jsonl",
+                   loss_plot=r / "loss.png", results=r / "results.json", checkpoints=r / "checkpoints")
+
+    @classmethod
+    def of(cls, cfg) -> "RunFolder":
+        """The run folder of a RunConfig (its ``data.out_dir``)."""
+        return cls.at(cfg.data.out_dir)
+
+    @property
+    def groups(self) -> Path:
+        return self.pairs / "groups.parquet"
+
+    def split(self, name: str) -> Path:
+        """A pair split's file: ``train`` or ``validation``."""
+        return self.pairs / f"{name}.parquet"
+
+    def paths(self) -> list[Path]:
+        """Every path of the layout (the security tests check none leaves ``root``)."""
+        return [getattr(self, f) for f in self.__dataclass_fields__]
+
+    # -- what prepare records, what training and evaluation need ---------------------------------
+    def record_relevance(self, cfg) -> None:
+        """Write the effective key patterns of ``cfg.relevance`` (the list file, ``extra`` and
+        ``keep`` as ``!`` exceptions), so the run keeps its meaning of "relevant"."""
+        from .io import write_text
+        from .relevance import relevance_patterns
+
+        header = "# irrelevant-key patterns this run was prepared with (tagbert prepare); '!' = always relevant\n"
+        write_text(self.relevance, header + "".join(p + "\n" for p in relevance_patterns(cfg.relevance)))
+
+    def matcher(self):
+        """The relevance definition the run was prepared with: its ``relevance.txt``; for a run
+        prepared before that file existed, its ``prepare_config.yaml``; else the bundled list."""
+        from .config import load_config
+        from .relevance import KeyMatcher, read_pattern_file
+
+        if self.relevance.is_file():
+            return KeyMatcher.from_patterns(read_pattern_file(self.relevance))
+        if self.prepare_config.is_file():
+            return KeyMatcher.from_config(load_config(self.prepare_config).relevance)
+        return KeyMatcher.default()
+
+    def require_prepared(self) -> None:
+        """InputError unless the tokenizer and the training pairs are there (what training reads)."""
+        for folder, need in ((self.tokenizer, "tokenizer.json"), (self.pairs, "train.parquet")):
+            if not folder.exists():
+                raise InputError(f"{folder} not found: run 'tagbert prepare --config CONFIG' first "
+                                 f"(or ./scripts/quickstart.sh)")
+            if not (folder / need).is_file():
+                raise InputError(f"{folder}: no {need} in it; run 'tagbert prepare --config CONFIG' first")
