@@ -146,7 +146,7 @@ def cmd_probes(args) -> int:
 
 def cmd_export(args) -> int:
     from .export import export_onnx
-    from .model import check_model_folder
+    from .checks import check_model_folder
 
     check_model_folder(args.model)
     if not args.onnx:

@@ -112,10 +112,12 @@ def _build(kind: str, model: Path, d: Path, sentinel: Path, outside: Path) -> Pa
 PICKLE = "safetensors"
 CODE = "never runs code from a model folder"
 OUTSIDE = "outside the model folder"
+NOT_ST = "not part of Sentence Transformers"  # sentence-transformers >= 6 refuses these itself, at load
+LIBRARY_REFUSES = {"module_type_in_folder", "module_type_os_system"}
 HOSTILE = {
     "pickle_only_bare": PICKLE, "pickle_only": PICKLE, "pickle_only_dense": PICKLE,
     "config_auto_map": CODE, "tokenizer_auto_map": CODE, "pooling_auto_map": CODE,
-    "sbert_trust_remote_code": CODE, "module_type_in_folder": CODE, "module_type_os_system": CODE,
+    "sbert_trust_remote_code": CODE, "module_type_in_folder": NOT_ST, "module_type_os_system": NOT_ST,
     "module_path_dotdot": OUTSIDE, "module_path_absolute": OUTSIDE, "module_path_symlink": OUTSIDE,
 }
 
@@ -148,7 +150,8 @@ def _py_loaders():
     from tagbert.embedding import Embedder
     from tagbert.encoder import TagEncoder
     from tagbert.evaluation.models import random_tagbert, resolve_models
-    from tagbert.model import check_model_folder, load_model
+    from tagbert.checks import check_model_folder
+    from tagbert.model import load_model
 
     return {
         "check_model_folder": check_model_folder,
@@ -187,6 +190,9 @@ def _arm(kind: str, folder: Path, monkeypatch) -> None:
 def test_every_loader_refuses_hostile_folders(kind, loader, zoo, monkeypatch):
     folder = zoo.folders[kind]
     _arm(kind, folder, monkeypatch)
+    if loader == "check_model_folder" and kind in LIBRARY_REFUSES:  # not a loader: the library refuses at load
+        assert _py_loaders()[loader](folder) == folder
+        return
     with pytest.raises(InputError) as e:
         _py_loaders()[loader](folder)
     msg = str(e.value)
