@@ -70,13 +70,15 @@ def cmd_tokenizer(args) -> int:
 
 
 def cmd_pairs(args) -> int:
+    from .corpus import pairs_generator
     from .pairs import build_pairs
     from .relevance import KeyMatcher
 
     cfg = _config(args, {"pairs.pairs_per_group": args.pairs_per_group, "pairs.val_fraction": args.val_fraction,
                          "pairs.seed": args.seed, "pairs.hard_negatives": True if args.hard_negatives else None})
     check_output_folder(args.output)
-    report = build_pairs(args.tagsets, args.output, cfg.pairs, KeyMatcher.from_config(cfg.relevance))
+    matcher = KeyMatcher.from_config(cfg.relevance)
+    report = build_pairs(args.tagsets, args.output, cfg.pairs, matcher, generator=pairs_generator(cfg, matcher))
     print(json.dumps(report, indent=2))
     return 0
 

@@ -99,6 +99,7 @@ class PairsConfig(_Checked):
     rules = {"pairs_per_group": _AT_LEAST_1, "val_fraction": _FRACTION_BELOW_1,
              "augment_multi_member": _FRACTION, "drop_irrelevant": _FRACTION, "transplant_max": _AT_LEAST_0,
              "generated_irrelevant": _FRACTION, "anchor_irrelevant": _FRACTION, "generated_max_tags": _AT_LEAST_1,
+             "swap_names": _FRACTION,
              "focus_keys_weight": _POSITIVE, "numeric_neighbours": _FRACTION}
 
     pairs_per_group: int = 20
@@ -122,6 +123,12 @@ class PairsConfig(_Checked):
     anchor_irrelevant: float = 0.0
     """Probability that the anchor itself also gets generated irrelevant tags, so both sides of a
     pair differ in them (otherwise one side is often the bare tagset)."""
+    swap_names: float = 0.0
+    """Probability that a synthesised positive's ``name`` becomes the name of another tagset of
+    the split (added where it had none). Real names carry words (``Gallery``, ``Café``,
+    ``Hotel``) that say nothing about the tags, yet a model learns to read them when only the
+    generator's names vary: ``name=Zetterberg Gallery;shop=art`` -> ``name=Café Aalto`` moved the
+    first release 0.43 in cosine."""
     hard_negatives: bool = False
     """Add a ``negative`` column: the anchor with one meaningful tag edited (value changed to
     another one seen with that key, or a tag removed or added)."""

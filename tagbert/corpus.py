@@ -44,6 +44,13 @@ def irrelevant_generator(cfg: DataConfig, matcher=None):
     return IrrelevantTagGenerator(matcher, exclude_families=cfg.heldout_families)
 
 
+def pairs_generator(cfg, matcher=None):
+    """The generator ``build_pairs`` gets for a RunConfig (None when its pairs use none), the same
+    for ``tagbert prepare`` and ``tagbert pairs --config``."""
+    return irrelevant_generator(cfg.data, matcher) if (cfg.pairs.generated_irrelevant
+                                                       or cfg.pairs.anchor_irrelevant) else None
+
+
 def synthetic_tagsets(cfg: DataConfig, matcher=None) -> Counter:
     """``cfg.synthetic_tagsets`` draws from the presets (held-out presets excluded), a share of
     them with generated irrelevant tags: Counter of (Tagset, geometry column) -> draws."""

@@ -120,11 +120,14 @@ class PairSampler:
         self.donors: list[tuple[tuple[str, str], ...]] = []
         values: dict[str, dict[str, int]] = defaultdict(lambda: defaultdict(int))
         self.relevant_tags: list[tuple[str, str]] = []
+        self.names: list[str] = []   # every name of the split, as often as it occurs
         for g in groups:
             for m in g.members:
                 irr = matcher.irrelevant_subset(m)
                 if len(irr):
                     self.donors.append(irr.pairs)
+                if cfg.swap_names and "name" in irr:
+                    self.names.append(irr["name"])
             for k, v in g.relevant.pairs:
                 values[k][v] += 1
                 self.relevant_tags.append((k, v))
@@ -135,7 +138,8 @@ class PairSampler:
         """The same tagset with only irrelevant tags changed: each dropped with probability
         ``drop_irrelevant``, then new ones added (replacing the value where the key exists):
         with probability ``generated_irrelevant`` a bundle from the irrelevant-tag generator,
-        otherwise 1..``transplant_max`` tags of another real tagset's irrelevant tags."""
+        otherwise 1..``transplant_max`` tags of another real tagset's irrelevant tags; then with
+        probability ``swap_names`` the name of another tagset of the split."""
         rng, cfg = self.rng, self.cfg
         tags = {k: v for k, v in ts.pairs if not (self.matcher.is_irrelevant(k) and rng.random() < cfg.drop_irrelevant)}
         if self.generator is not None and rng.random() < cfg.generated_irrelevant:
@@ -144,6 +148,8 @@ class PairSampler:
             donor = self.donors[rng.randrange(len(self.donors))]
             for k, v in rng.sample(donor, min(len(donor), rng.randint(1, cfg.transplant_max))):
                 tags[k] = v
+        if cfg.swap_names and self.names and rng.random() < cfg.swap_names:  # no draw when off: same bytes
+            tags["name"] = self.names[rng.randrange(len(self.names))]
         return Tagset(list(tags.items()))
 
     def dress_anchor(self, ts: Tagset) -> Tagset:

@@ -38,7 +38,7 @@ class PrepareSummary:
 
 
 def prepare(cfg: RunConfig, *, progress: bool = True) -> PrepareSummary:
-    from .corpus import irrelevant_generator, write_corpus
+    from .corpus import pairs_generator, write_corpus
     from .pairs import build_pairs
     from .relevance import KeyMatcher
     from .tokenizer import train_tokenizer
@@ -50,7 +50,6 @@ def prepare(cfg: RunConfig, *, progress: bool = True) -> PrepareSummary:
     run.record_relevance(cfg)
     ex = write_corpus(cfg.data, run.tagsets, matcher=matcher, progress=progress)
     tok = train_tokenizer(run.tagsets, run.tokenizer, cfg.tokenizer, progress=progress)
-    generator = irrelevant_generator(cfg.data, matcher) if (cfg.pairs.generated_irrelevant
-                                                            or cfg.pairs.anchor_irrelevant) else None
-    pairs = build_pairs(run.tagsets, run.pairs, cfg.pairs, matcher, generator=generator, progress=progress)
+    pairs = build_pairs(run.tagsets, run.pairs, cfg.pairs, matcher, generator=pairs_generator(cfg, matcher),
+                        progress=progress)
     return PrepareSummary(run.root, ex, tok, pairs)

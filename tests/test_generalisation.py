@@ -94,3 +94,13 @@ def test_evaluation_uses_the_runs_own_relevance(world_run):
     from tagbert.tags import serialize
 
     assert data.heldout and all(serialize(matcher.relevant_subset(ts), sort=True) in val for ts in data.heldout)
+
+
+def test_tagbert_pairs_with_the_run_config_builds_the_same_pairs_as_prepare(world_run, tmp_path):
+    """`tagbert pairs --config` (the planet recipe's step) uses the run's generator with its
+    held-out families excluded, exactly as `tagbert prepare` does: the same bytes."""
+    out = tmp_path / "pairs"
+    assert main(["pairs", str(world_run / "tagsets.parquet"), "-o", str(out),
+                 "--config", str(world_run / "prepare_config.yaml")]) == 0
+    for name in ("train.parquet", "validation.parquet", "groups.parquet"):
+        assert (out / name).read_bytes() == (world_run / "pairs" / name).read_bytes(), name

@@ -115,6 +115,21 @@ def test_irrelevant_variation_changes_only_irrelevant_tags(tagsets):
         assert M.relevant_subset(v) == M.relevant_subset(base)
 
 
+def test_swapped_names_come_from_the_split_and_keep_the_relevant_tags():
+    from tagbert.pairs import PairSampler
+
+    members = ["highway=residential;name=Aumakatu;lanes=2", "amenity=cafe;name=Cafe X;phone=+358 1",
+               "shop=art;name=Zetterberg Gallery", "building=yes"]
+    groups, _ = group_tagsets([(parse(t), 1) for t in members], M)
+    base = parse("building=yes")
+    for cfg, expect in ((PairsConfig(swap_names=1.0, drop_irrelevant=0.0, transplant_max=0), True),
+                        (PairsConfig(swap_names=0.0, drop_irrelevant=0.0, transplant_max=0), False)):
+        s = PairSampler(groups, M, cfg, {}, set())
+        names = {s.vary_irrelevant(base).get("name") for _ in range(60)}
+        assert (names == {"Aumakatu", "Cafe X", "Zetterberg Gallery"}) if expect else names == {None}
+        assert all(M.relevant_subset(s.vary_irrelevant(base)) == M.relevant_subset(base) for _ in range(20))
+
+
 def test_bad_config_and_missing_input(tagsets, tmp_path):
     with pytest.raises(ConfigError, match="pairs.pairs_per_group: must be at least 1, got 0"):
         PairsConfig(pairs_per_group=0)  # checked where the config is built, before any work
