@@ -125,7 +125,7 @@ def count_tagsets(paths: list[Path], schema: pa.Schema, *, threads: int | None =
                    (nodes + ways + relations)::BIGINT AS count,
                    nodes::BIGINT AS nodes, ways::BIGINT AS ways, relations::BIGINT AS relations
             FROM grouped ORDER BY count DESC, tagset ASC"""
-        table = con.execute(query).fetch_arrow_table()
+        table = con.execute(query).to_arrow_table()  # fetch_arrow_table is deprecated in 1.5
     return pa.table([table.column(name).cast(schema.field(name).type) for name in schema.names], schema=schema)
 
 
