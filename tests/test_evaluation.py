@@ -8,8 +8,11 @@ import numpy as np
 import pytest
 
 from tagbert.cli import main
-from tagbert.evaluation.benchmark import (RunData, build_edits, build_retrieval, linear_probe_scores,
-                                          neighbor_scores, retrieval_scores, sensitivity_scores)
+from tagbert.evaluation.data import RunData
+from tagbert.evaluation.linear_probes import linear_probe_scores
+from tagbert.evaluation.neighbours import neighbor_scores
+from tagbert.evaluation.retrieval import build_retrieval, retrieval_scores
+from tagbert.evaluation.sensitivity import build_edits, sensitivity_scores
 from tagbert.evaluation.edits import IRRELEVANT_EDITS, MEANINGFUL_EDITS
 from tagbert.evaluation.metrics import knn, neighbor_shares, primary_feature, retrieval_metrics
 from tagbert.evaluation.models import BagOfTags, CachedEmbed
@@ -234,6 +237,21 @@ def test_cli_eval_writes_report(tiny_run, untrained_model, tmp_path, capsys):
     report = (out / "report.md").read_text()
     assert "## retrieval (held-out groups)" in report and "| mrr@10 |" in report
     assert list(out.glob("*.png"))
+
+
+def test_cli_eval_tables_follow_k(tiny_run, tmp_path):
+    """--k sets the cut-off of the retrieval rows and the neighbour shares (it used to fail on
+    the retrieval table's fixed @10 keys), and the report keeps its section order whatever
+    order --suites gives."""
+    out = tmp_path / "eval"
+    assert main(["eval", "bag-of-tags", "-o", str(out), "--run", str(tiny_run), "--k", "5",
+                 "--suites", "neighbors,retrieval", "-q"]) == 0
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert list(metrics["results"]["bag-of-tags"]) == ["neighbors", "retrieval"]
+    assert list(metrics["tables"]) == ["retrieval (held-out groups)", "nearest neighbours"]
+    assert list(metrics["tables"]["retrieval (held-out groups)"]["rows"]) == ["mrr@5", "ndcg@5", "recall@1", "recall@5"]
+    report = (out / "report.md").read_text()
+    assert "| same_group@5 |" in report and "share of the 5 nearest neighbours" in report
 
 
 def test_cli_neighbors_prints_k_lines(tiny_run, untrained_model, capsys):

@@ -42,9 +42,10 @@ def test_evaluation_sets_per_source(metrics):
 def test_irrelevant_edits_of_every_set_keep_the_relevant_tags(world_run, metrics):
     """Every irrelevant edit, in every evaluation set and the held-out families too, changes only
     irrelevant tags; every meaningful edit changes a relevant one."""
-    from tagbert.evaluation.benchmark import build_edits, load_run, run_matcher
+    from tagbert.evaluation.data import load_run, run_matcher
     from tagbert.evaluation.edits import IRRELEVANT_EDITS
     from tagbert.evaluation.generalisation import build_generalisation
+    from tagbert.evaluation.sensitivity import build_edits
     from tagbert.tags import parse
 
     matcher = run_matcher(world_run)
@@ -68,7 +69,7 @@ def test_irrelevant_edits_of_every_set_keep_the_relevant_tags(world_run, metrics
 
 
 def test_held_out_extract_has_only_unseen_groups(world_run):
-    from tagbert.evaluation.benchmark import load_run, run_matcher
+    from tagbert.evaluation.data import load_run, run_matcher
     from tagbert.evaluation.generalisation import build_generalisation
 
     matcher = run_matcher(world_run)
@@ -81,7 +82,7 @@ def test_held_out_extract_has_only_unseen_groups(world_run):
 
 def test_evaluation_uses_the_runs_own_relevance(world_run):
     """A run prepared with relevance.extra=[surface] is evaluated with surface irrelevant."""
-    from tagbert.evaluation.benchmark import load_run, run_matcher
+    from tagbert.evaluation.data import load_run, run_matcher
     from tagbert.pairs import SPLITS  # noqa: F401  (the split names the held-out members come from)
 
     matcher = run_matcher(world_run)

@@ -1,14 +1,36 @@
 """The evaluation's figures: training loss, cosine heatmap of the probe panel, PCA of embeddings.
-Each takes its data and a path, writes one PNG and returns the path."""
+Each takes its data and a path, writes one PNG and returns the path. Also the heat-map panel
+(:func:`read_panel`) and the figures' file-name slugs (:func:`slugs_for`)."""
 from __future__ import annotations
 
 from pathlib import Path
 
 import numpy as np
 
+from ..errors import InputError
 from ..io import read_jsonl, save_figure
-from ..tags import Tagset, serialize
+from ..tags import Tagset, parse, serialize
 from .metrics import primary_feature, unit
+
+PANEL_FILE = Path(__file__).resolve().parents[2] / "eval" / "panels" / "heatmap.txt"
+DEFAULT_PANEL = [
+    "highway=residential;lanes=1", "highway=residential;lanes=2", "highway=residential;lanes=3",
+    "highway=residential;lanes=4", "highway=residential;lanes=2;oneway=yes",
+    "highway=residential;lanes=2;name=Mannerheimintie", "highway=primary;lanes=2",
+    "amenity=cafe", "amenity=cafe;name=Café Aalto", "amenity=restaurant", "shop=supermarket",
+]
+
+
+def read_panel(path: str | Path | None = None) -> list[str]:
+    """The heat-map panel: one tagset a line of ``path`` (default eval/panels/heatmap.txt, or a
+    built-in panel where that file is missing); ``#`` lines are comments."""
+    p = Path(path) if path is not None else PANEL_FILE
+    if path is not None and not p.is_file():
+        raise InputError(f"panel file not found: {p}")
+    if not p.is_file():
+        return list(DEFAULT_PANEL)
+    return [serialize(parse(line)) for line in p.read_text(encoding="utf-8").splitlines()
+            if line.strip() and not line.lstrip().startswith("#")]
 
 
 def _slug(name: str) -> str:

@@ -28,6 +28,7 @@ import numpy as np
 from ..relevance import KeyMatcher
 from ..tags import Tagset, serialize
 from .metrics import paired_cosine
+from .sensitivity import build_edits, sensitivity_scores
 
 
 @dataclass
@@ -43,7 +44,7 @@ def _sample(items: list, n: int, rng: random.Random) -> list:
 
 def build_generalisation(run_dir: str | Path, data, matcher: KeyMatcher, *, max_bases: int = 1500,
                          seed: int = 0, extracts: list[str] | None = None) -> GeneralisationData:
-    """The evaluation sets of a run (``data`` is the run's :class:`~tagbert.evaluation.benchmark.RunData`)."""
+    """The evaluation sets of a run (``data`` is the run's :class:`~tagbert.evaluation.data.RunData`)."""
     from ..config import load_config
     from ..io import bundled_osm_files, expand_inputs
 
@@ -118,8 +119,6 @@ def build_generalisation(run_dir: str | Path, data, matcher: KeyMatcher, *, max_
 
 
 def generalisation_scores(embed, gd: GeneralisationData, seed: int = 0, matcher: KeyMatcher | None = None) -> dict:
-    from .benchmark import build_edits, sensitivity_scores
-
     res: dict = {}
     for name, bases in gd.bases.items():
         edits = build_edits(bases, seed, matcher)
