@@ -4,12 +4,17 @@ Uses the validation split of a pair dataset built with ``pairs.hard_negatives``:
 ``anchor`` vs ``positive`` differ only in irrelevant tags (or are two real members of one group),
 ``anchor`` vs ``negative`` differ in exactly one meaningful tag. Triplet accuracy is
 P(cos(anchor, positive) > cos(anchor, negative)); the mean cosines say how far each edit moves.
+
+:func:`heldout_triplets` scores an ``embed`` function once; :func:`heldout_triplet_evaluator` is
+the same triplets as a sentence-transformers evaluator, for ``SentenceTransformerTrainer(evaluator=...)``
+to log at every evaluation step.
 """
 from __future__ import annotations
 
 from pathlib import Path
 
 import numpy as np
+from sentence_transformers.sentence_transformer.evaluation import SentenceEvaluator
 
 from .metrics import unit
 
@@ -21,8 +26,38 @@ def triplet_scores(anchors: np.ndarray, positives: np.ndarray, negatives: np.nda
             "mean_cos_meaningful_edit": float(cos_an.mean()), "triplets": int(len(a))}
 
 
-def heldout_triplets(embed, pairs_dir: str | Path, *, max_rows: int = 2000, seed: int = 0) -> dict | None:
-    """Triplet scores on up to ``max_rows`` validation rows; None when the pairs have no negatives."""
+class HeldoutTripletEvaluator(SentenceEvaluator):
+    """Triplet scores of fixed (anchor, positive, negative) texts. As a sentence-transformers
+    evaluator, ``__call__(model)`` returns the scores prefixed with ``name`` (``heldout_triplets_
+    triplet_accuracy``, the primary metric, ``..._mean_cos_irrelevant_edit``, ``..._mean_cos_
+    meaningful_edit``, ``..._triplets``), which the trainer logs as ``eval_<that>``."""
+
+    def __init__(self, anchors: list[str], positives: list[str], negatives: list[str], *,
+                 name: str = "heldout_triplets", batch_size: int = 256):
+        super().__init__()
+        self.anchors, self.positives, self.negatives = list(anchors), list(positives), list(negatives)
+        self.name, self.batch_size = name, batch_size
+        self.primary_metric = "triplet_accuracy"
+
+    def scores(self, embed) -> dict:
+        """:func:`triplet_scores` under ``embed(list[str]) -> (n, d)``, one call for all texts."""
+        emb = embed(self.anchors + self.positives + self.negatives)
+        k = len(self.anchors)
+        return triplet_scores(emb[:k], emb[k:2 * k], emb[2 * k:])
+
+    def __call__(self, model, output_path: str | None = None, epoch: int = -1, steps: int = -1) -> dict:
+        def embed(texts):
+            return model.encode(texts, batch_size=self.batch_size, convert_to_numpy=True, show_progress_bar=False)
+
+        metrics = self.prefix_name_to_metrics(self.scores(embed), self.name)
+        self.store_metrics_in_model_card_data(model, metrics, epoch, steps)
+        return metrics
+
+
+def heldout_triplet_evaluator(pairs_dir: str | Path, *, max_rows: int = 2000, seed: int = 0,
+                              name: str = "heldout_triplets", batch_size: int = 256) -> HeldoutTripletEvaluator | None:
+    """The evaluator of up to ``max_rows`` validation rows of ``pairs_dir`` (drawn by ``seed``);
+    None when the pairs have no negatives."""
     import pyarrow.parquet as pq
 
     table = pq.read_table(Path(pairs_dir) / "validation.parquet")
@@ -31,7 +66,11 @@ def heldout_triplets(embed, pairs_dir: str | Path, *, max_rows: int = 2000, seed
     rng = np.random.default_rng(seed)
     idx = np.sort(rng.choice(table.num_rows, size=min(max_rows, table.num_rows), replace=False))
     rows = table.take(idx)
-    cols = [rows[c].to_pylist() for c in ("anchor", "positive", "negative")]
-    emb = embed(cols[0] + cols[1] + cols[2])
-    k = len(cols[0])
-    return triplet_scores(emb[:k], emb[k:2 * k], emb[2 * k:])
+    anchors, positives, negatives = (rows[c].to_pylist() for c in ("anchor", "positive", "negative"))
+    return HeldoutTripletEvaluator(anchors, positives, negatives, name=name, batch_size=batch_size)
+
+
+def heldout_triplets(embed, pairs_dir: str | Path, *, max_rows: int = 2000, seed: int = 0) -> dict | None:
+    """Triplet scores on up to ``max_rows`` validation rows; None when the pairs have no negatives."""
+    evaluator = heldout_triplet_evaluator(pairs_dir, max_rows=max_rows, seed=seed)
+    return None if evaluator is None else evaluator.scores(embed)
