@@ -36,7 +36,7 @@ from ..relevance import KeyMatcher
 from ..tags import Tagset
 from .data import RunData
 from .figures import plot_heatmap, plot_loss, plot_pca
-from .generalisation import build_generalisation, generalisation_rows, generalisation_scores
+from .generalisation import build_generalisation, generalisation_edits, generalisation_rows, generalisation_scores
 from .linear_probes import linear_probe_scores
 from .models import EvalModel
 from .neighbours import neighbor_scores
@@ -168,10 +168,10 @@ class Generalisation(Evaluator):
                  max_bases: int = 1500):
         super().__init__()
         self.sets = build_generalisation(run_dir, data, matcher, seed=seed, max_bases=max_bases)
-        self.seed, self.matcher = seed, matcher
+        self.edits = generalisation_edits(self.sets, seed, matcher)
 
     def __call__(self, embed, model=None) -> dict:
-        return {"generalisation": generalisation_scores(embed, self.sets, self.seed, self.matcher)}
+        return {"generalisation": generalisation_scores(embed, self.sets, edits=self.edits)}
 
     def rows(self, results: dict) -> list[Row]:
         note = ("one-edit sensitivity per evaluation set: in-domain = held-out groups of the run's own sources; "

@@ -28,7 +28,7 @@ import numpy as np
 from ..relevance import KeyMatcher
 from ..tags import Tagset, serialize
 from .metrics import paired_cosine
-from .sensitivity import build_edits, sensitivity_scores
+from .sensitivity import EditSet, build_edits, sensitivity_scores
 
 
 @dataclass
@@ -118,11 +118,21 @@ def build_generalisation(run_dir: str | Path, data, matcher: KeyMatcher, *, max_
     return out
 
 
-def generalisation_scores(embed, gd: GeneralisationData, seed: int = 0, matcher: KeyMatcher | None = None) -> dict:
+def generalisation_edits(gd: GeneralisationData, seed: int = 0,
+                         matcher: KeyMatcher | None = None) -> dict[str, EditSet]:
+    """The sensitivity edits of every evaluation set (the same for every model: build them once)."""
+    return {name: build_edits(bases, seed, matcher) for name, bases in gd.bases.items()}
+
+
+def generalisation_scores(embed, gd: GeneralisationData, seed: int = 0, matcher: KeyMatcher | None = None,
+                          edits: dict[str, EditSet] | None = None) -> dict:
+    """One model's scores on every evaluation set (``edits``: :func:`generalisation_edits`, built
+    here when not given)."""
+    edits = generalisation_edits(gd, seed, matcher) if edits is None else edits
     res: dict = {}
     for name, bases in gd.bases.items():
-        edits = build_edits(bases, seed, matcher)
-        res[name] = {"bases": len(bases), **(sensitivity_scores(embed, edits) if edits.base else {})}
+        es = edits[name]
+        res[name] = {"bases": len(bases), **(sensitivity_scores(embed, es) if es.base else {})}
     for label, (base, edited) in gd.family_edits.items():
         if base:
             cos = paired_cosine(embed(base), embed(edited))
