@@ -136,25 +136,3 @@ def plot_pca(embed, tagsets: list[Tagset], path: Path, title: str, top: int = 8)
     save_figure(fig, path, dpi=110)
     plt.close(fig)
     return path
-
-
-def plot_loss(log: Path, path: Path, title: str) -> Path | None:
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    rows = read_jsonl(log)  # a line cut off by a killed run is skipped
-    tr = [(r["step"], r["loss"]) for r in rows if "loss" in r and "step" in r]
-    ev = [(r["step"], r["eval_loss"]) for r in rows if "eval_loss" in r and "step" in r]
-    if not tr and not ev:
-        return None
-    fig, ax = plt.subplots(figsize=(6, 4))
-    for pts, lab in ((tr, "train"), (ev, "validation")):
-        if pts:
-            ax.plot(*zip(*pts), marker="o" if lab == "validation" else None, label=lab)
-    ax.set_xlabel("step"), ax.set_ylabel("loss"), ax.legend()
-    ax.set_title(f"training loss: {title}", fontsize=9)
-    fig.tight_layout()
-    save_figure(fig, path, dpi=110)
-    plt.close(fig)
-    return path
