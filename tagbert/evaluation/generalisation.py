@@ -28,6 +28,7 @@ import numpy as np
 from ..relevance import KeyMatcher
 from ..tags import Tagset, serialize
 from .metrics import paired_cosine
+from .sensitivity import EditSet, build_edits, sensitivity_scores
 
 
 @dataclass
@@ -43,7 +44,7 @@ def _sample(items: list, n: int, rng: random.Random) -> list:
 
 def build_generalisation(run_dir: str | Path, data, matcher: KeyMatcher, *, max_bases: int = 1500,
                          seed: int = 0, extracts: list[str] | None = None) -> GeneralisationData:
-    """The evaluation sets of a run (``data`` is the run's :class:`~tagbert.evaluation.benchmark.RunData`)."""
+    """The evaluation sets of a run (``data`` is the run's :class:`~tagbert.evaluation.data.RunData`)."""
     from ..config import load_config
     from ..io import bundled_osm_files, expand_inputs
 
@@ -117,13 +118,21 @@ def build_generalisation(run_dir: str | Path, data, matcher: KeyMatcher, *, max_
     return out
 
 
-def generalisation_scores(embed, gd: GeneralisationData, seed: int = 0, matcher: KeyMatcher | None = None) -> dict:
-    from .benchmark import build_edits, sensitivity_scores
+def generalisation_edits(gd: GeneralisationData, seed: int = 0,
+                         matcher: KeyMatcher | None = None) -> dict[str, EditSet]:
+    """The sensitivity edits of every evaluation set (the same for every model: build them once)."""
+    return {name: build_edits(bases, seed, matcher) for name, bases in gd.bases.items()}
 
+
+def generalisation_scores(embed, gd: GeneralisationData, seed: int = 0, matcher: KeyMatcher | None = None,
+                          edits: dict[str, EditSet] | None = None) -> dict:
+    """One model's scores on every evaluation set (``edits``: :func:`generalisation_edits`, built
+    here when not given)."""
+    edits = generalisation_edits(gd, seed, matcher) if edits is None else edits
     res: dict = {}
     for name, bases in gd.bases.items():
-        edits = build_edits(bases, seed, matcher)
-        res[name] = {"bases": len(bases), **(sensitivity_scores(embed, edits) if edits.base else {})}
+        es = edits[name]
+        res[name] = {"bases": len(bases), **(sensitivity_scores(embed, es) if es.base else {})}
     for label, (base, edited) in gd.family_edits.items():
         if base:
             cos = paired_cosine(embed(base), embed(edited))
