@@ -105,3 +105,15 @@ def test_tagbert_pairs_with_the_run_config_builds_the_same_pairs_as_prepare(worl
                  "--config", str(world_run / "prepare_config.yaml")]) == 0
     for name in ("train.parquet", "validation.parquet", "groups.parquet"):
         assert (out / name).read_bytes() == (world_run / "pairs" / name).read_bytes(), name
+
+
+def test_the_relevant_tags_baseline_counts_by_the_runs_relevance(world_run):
+    """bag-of-relevant-tags of a run prepared with relevance.extra=[surface] ignores surface."""
+    from tagbert.evaluation.data import load_run, run_matcher
+    from tagbert.evaluation.models import resolve_models
+
+    m = run_matcher(world_run)
+    data = load_run(world_run, m)
+    [bag] = resolve_models(["bag-of-relevant-tags"], vocabulary_tagsets=data.tagsets, matcher=m)
+    a, b = bag.embed(["highway=residential;surface=asphalt", "highway=residential;surface=gravel"])
+    assert (a == b).all() and a.any()

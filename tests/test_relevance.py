@@ -312,6 +312,9 @@ def test_a_run_keeps_the_relevance_it_was_prepared_with(tmp_path):
     assert m.is_relevant("highway") and m.is_relevant("name:en")
     keys.unlink()                         # ... or goes
     assert run.matcher().is_irrelevant("surface")
+    from tagbert.evaluation.data import run_matcher  # what tagbert eval uses
+
+    assert run_matcher(run.root).is_irrelevant("surface") and run_matcher(run.root).is_relevant("name:en")
 
 
 def test_a_run_without_a_relevance_record_reads_its_config_or_the_bundled_list(tmp_path):

@@ -33,7 +33,7 @@ def run_eval(model_specs: list[str], out_dir: str | Path, run_dir: str | Path = 
     real = [ts for ts, src in zip(data.tagsets, data.sources) if src.startswith("real:")]
     synthetic = [ts for ts, src in zip(data.tagsets, data.sources) if not src.startswith("real:")]
     models: list[EvalModel] = resolve_models(model_specs, vocabulary_tagsets=real, common_tagsets=synthetic,
-                                             run_dir=run, seed=seed, progress=progress)
+                                             run_dir=run, seed=seed, progress=progress, matcher=matcher)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     rng = random.Random(seed)

@@ -21,12 +21,12 @@ class RunData:
 
 
 def run_matcher(run_dir: str | Path) -> KeyMatcher:
-    """The relevance definition the run was prepared with (its prepare_config.yaml), so that a run
-    with its own ``relevance`` settings is evaluated by the meaning it was trained on."""
-    from ..config import load_config
+    """The relevance definition the run was prepared with (:meth:`tagbert.runs.RunFolder.matcher`:
+    its recorded ``relevance.txt``), so that a run with its own ``relevance`` settings is
+    evaluated by the meaning it was trained on, even after its relevance file changed."""
+    from ..runs import RunFolder
 
-    cfg = Path(run_dir) / "prepare_config.yaml"
-    return KeyMatcher.from_config(load_config(cfg).relevance) if cfg.is_file() else KeyMatcher.default()
+    return RunFolder.at(run_dir).matcher()
 
 
 def load_run(run_dir: str | Path, matcher: KeyMatcher | None = None) -> RunData:

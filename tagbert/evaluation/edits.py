@@ -215,6 +215,9 @@ IRRELEVANT_EDITS: dict[str, Edit] = {
     "import_tags_added": edit_import_tags_added,
     "source_import_dropped": edit_drop_artifacts,
 }
+MATCHER_EDITS = frozenset({"source_import_dropped"})
+"""Irrelevant edits that read the run's relevance definition (a third argument): what they drop
+must be irrelevant under it."""
 
 
 def edit_rng(seed: int, text: str, edit: str) -> random.Random:

@@ -47,10 +47,10 @@ def build_generalisation(run_dir: str | Path, data, matcher: KeyMatcher, *, max_
     """The evaluation sets of a run (``data`` is the run's :class:`~tagbert.evaluation.data.RunData`)."""
     from ..config import load_config
     from ..io import bundled_osm_files, expand_inputs
+    from ..runs import RunFolder
 
-    run = Path(run_dir)
-    cfg_path = run / "prepare_config.yaml"
-    cfg = load_config(cfg_path) if cfg_path.is_file() else None
+    run = RunFolder.at(run_dir)
+    cfg = load_config(run.prepare_config) if run.prepare_config.is_file() else None
     rng = random.Random(f"{seed}:generalisation")
     out = GeneralisationData()
     by_source: dict[str, list[Tagset]] = {}

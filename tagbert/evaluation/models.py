@@ -131,7 +131,7 @@ def _display_name(folder: Path, taken: set[str]) -> str:
 def checked_model_folder(spec: str) -> Path | None:
     """The model folder a spec names, after the folder checks (None for a baseline); an unknown
     bare name is a one-line InputError."""
-    from ..model import check_model_folder
+    from ..checks import check_model_folder
     from ..pretrained import SHIPPED
 
     if spec in BASELINES:
@@ -145,8 +145,9 @@ def checked_model_folder(spec: str) -> Path | None:
 
 def resolve_models(specs: list[str], *, vocabulary_tagsets: list[Tagset] | None = None,
                    common_tagsets: list[Tagset] | None = None, run_dir: Path | None = None, seed: int = 0,
-                   progress: bool = False) -> list[EvalModel]:
-    """Turn model specs (folders or baseline names) into EvalModels; errors are one-line InputErrors."""
+                   progress: bool = False, matcher: KeyMatcher | None = None) -> list[EvalModel]:
+    """Turn model specs (folders or baseline names) into EvalModels; errors are one-line InputErrors.
+    ``matcher`` is the run's relevance definition, which ``bag-of-relevant-tags`` counts by."""
     from ..model import load_model, quiet_transformers
     from ..pretrained import SHIPPED, resolve_model
 
@@ -163,7 +164,7 @@ def resolve_models(specs: list[str], *, vocabulary_tagsets: list[Tagset] | None 
             if vocabulary_tagsets is None:
                 raise InputError(f"baseline {s!r} needs the run's tagsets (--run)")
             m = EvalModel(s, BagOfTags.from_tagsets(vocabulary_tagsets, relevant_only=s == "bag-of-relevant-tags",
-                                                    common=common_tagsets or ()))
+                                                    matcher=matcher, common=common_tagsets or ()))
         elif s == "random-tagbert":
             m = EvalModel("random-tagbert", _st_embed(random_tagbert(first, run_dir, seed), progress=progress))
         else:

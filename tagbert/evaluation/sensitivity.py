@@ -10,7 +10,7 @@ import numpy as np
 
 from ..relevance import KeyMatcher
 from ..tags import Tagset, serialize
-from .edits import IRRELEVANT_EDITS, MEANINGFUL_EDITS, edit_rng
+from .edits import IRRELEVANT_EDITS, MATCHER_EDITS, MEANINGFUL_EDITS, edit_rng
 from .metrics import paired_cosine
 
 
@@ -35,7 +35,8 @@ def build_edits(bases: list[Tagset], seed: int = 0, matcher: KeyMatcher | None =
         relevant = matcher.relevant_subset(ts)
         irr = {}
         for name, fn in IRRELEVANT_EDITS.items():
-            e = fn(ts, edit_rng(seed, text, name))
+            rng = edit_rng(seed, text, name)
+            e = fn(ts, rng, matcher) if name in MATCHER_EDITS else fn(ts, rng)
             if e is not None and e != ts and matcher.relevant_subset(e) == relevant:
                 irr[name] = serialize(e)
         comp_rng = random.Random(f"{seed}:comparator:{text}")
