@@ -236,8 +236,8 @@ def _datasets(cfg: RunConfig, run: RunFolder, world: int):
 def build_trainer(cfg: RunConfig, run: RunFolder, *, world: int = 1, is_main: bool = True,
                   progress: bool = False, callbacks=(), state=None):
     """The sentence-transformers trainer of a run, as ``pretrain`` runs it: initial model, pair
-    datasets, group-masked loss, training arguments (``eval/bench_train_throughput.py`` times its
-    steps). Returns (trainer, model, has_validation)."""
+    datasets, group-masked loss, the held-out triplet evaluator, training arguments
+    (``eval/bench_train_throughput.py`` times its steps). Returns (trainer, model, has_validation)."""
     from sentence_transformers import SentenceTransformerTrainer, SentenceTransformerTrainingArguments
 
     model = _initial_model(cfg, run, world, is_main, state)
@@ -250,8 +250,17 @@ def build_trainer(cfg: RunConfig, run: RunFolder, *, world: int = 1, is_main: bo
     args = _training_args(SentenceTransformerTrainingArguments, run, cfg.train, per_device_batch(cfg.train, world),
                           val_ds, progress)
     trainer = SentenceTransformerTrainer(model=model, args=args, train_dataset=train_ds, eval_dataset=val_ds,
+                                         evaluator=_evaluator(run, cfg) if val_ds is not None else None,
                                          loss=build_loss(model, cfg, world), callbacks=list(callbacks))
     return trainer, model, val_ds is not None
+
+
+def _evaluator(run: RunFolder, cfg: RunConfig):
+    """The held-out one-edit triplets, logged at every evaluation step beside the validation loss
+    (``eval_heldout_triplets_triplet_accuracy``, ...); None when the pairs have no negatives."""
+    from .evaluation.triplets import heldout_triplet_evaluator
+
+    return heldout_triplet_evaluator(run.pairs, seed=cfg.train.seed)
 
 
 def _final_eval(trainer) -> dict:

@@ -57,6 +57,11 @@ def test_loss_falls_and_embeddings_differ(tiny_run):
     train = [r["loss"] for r in rows if "loss" in r]
     evals = [r["eval_loss"] for r in rows if "eval_loss" in r]
     assert len(train) >= 3 and evals
+    # the held-out triplet evaluator runs with every validation loss and its last value is results.json's
+    triplets = [r["eval_heldout_triplets_triplet_accuracy"] for r in rows if "eval_loss" in r]
+    assert len(triplets) == len(evals) and all(0.0 <= t <= 1.0 for t in triplets)
+    final = json.loads((run / "results.json").read_text())["heldout_one_edit_triplets"]["triplet_accuracy"]
+    assert triplets[-1] == pytest.approx(final, abs=1e-6)  # the same rows and model: the last evaluation is at the last step
     assert train[-1] < train[0] - 0.3, train
     assert evals[-1] < math.log(64)  # below chance at the tiny config's batch size
     from sentence_transformers import SentenceTransformer
