@@ -72,7 +72,8 @@ class RelevanceConfig:
 @dataclass
 class TokenizerConfig(_Checked):
     section = "tokenizer"
-    rules = {"vocab_size": (lambda v: v >= MIN_VOCAB_SIZE, f"must be at least {MIN_VOCAB_SIZE} (5 special tokens and 50 more)"),
+    rules = {"vocab_size": (lambda v: v >= MIN_VOCAB_SIZE,
+                            f"must be at least {MIN_VOCAB_SIZE} (5 special tokens and 50 more)"),
              "min_frequency": _AT_LEAST_0, "heldout_fraction": _FRACTION_BELOW_1,
              "whole_tags": _one_of("none", "numbers", "all")}
 
@@ -212,7 +213,8 @@ class ModelConfig(_Checked):
     def __post_init__(self) -> None:
         super().__post_init__()
         if self.hidden_size % self.num_heads:
-            raise ConfigError(f"model.num_heads: must divide model.hidden_size={self.hidden_size}, got {self.num_heads}")
+            raise ConfigError(f"model.num_heads: must divide model.hidden_size={self.hidden_size}, "
+                              f"got {self.num_heads}")
 
 
 @dataclass

@@ -265,7 +265,7 @@ def _write_parquet(table, path: Path) -> None:
 
 
 def build_pairs(tagsets_path: str | Path, out_dir: str | Path, cfg: PairsConfig | None = None,
-                matcher: KeyMatcher | None = None, *, generator=None, progress: bool = False) -> dict:
+                matcher: KeyMatcher | None = None, *, generator=None) -> dict:
     """Read an extract (or a corpus), group, sample pairs, split by group, write the pair dataset
     folder. ``generator`` (an :class:`~tagbert.irrelevant_tags.IrrelevantTagGenerator`) is used
     for ``generated_irrelevant`` / ``anchor_irrelevant``; the default generator uses every family."""
@@ -279,10 +279,6 @@ def build_pairs(tagsets_path: str | Path, out_dir: str | Path, cfg: PairsConfig 
         from .irrelevant_tags import IrrelevantTagGenerator
 
         generator = IrrelevantTagGenerator(matcher)
-    if cfg.pairs_per_group < 1:
-        raise InputError(f"pairs.pairs_per_group must be at least 1, got {cfg.pairs_per_group}")
-    if not 0.0 <= cfg.val_fraction < 1.0:
-        raise InputError(f"pairs.val_fraction must be in [0, 1), got {cfg.val_fraction}")
     tagsets = list(iter_tagsets(read_tagsets(tagsets_path)))
     groups, dropped = group_tagsets(tagsets, matcher, val_fraction=cfg.val_fraction, seed=cfg.seed)
     if not groups:

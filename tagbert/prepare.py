@@ -50,6 +50,5 @@ def prepare(cfg: RunConfig, *, progress: bool = True) -> PrepareSummary:
     run.record_relevance(cfg)
     ex = write_corpus(cfg.data, run.tagsets, matcher=matcher, progress=progress)
     tok = train_tokenizer(run.tagsets, run.tokenizer, cfg.tokenizer, progress=progress)
-    pairs = build_pairs(run.tagsets, run.pairs, cfg.pairs, matcher, generator=pairs_generator(cfg, matcher),
-                        progress=progress)
+    pairs = build_pairs(run.tagsets, run.pairs, cfg.pairs, matcher, generator=pairs_generator(cfg, matcher))
     return PrepareSummary(run.root, ex, tok, pairs)

@@ -94,9 +94,7 @@ def train_tokenizer(tagsets_path: str | Path, out_dir: str | Path, cfg: Tokenize
     from tokenizers import models, processors
     from transformers import PreTrainedTokenizerFast
 
-    cfg = cfg or TokenizerConfig()
-    if cfg.vocab_size < len(SPECIAL_TOKENS) + 50:
-        raise InputError(f"tokenizer.vocab_size={cfg.vocab_size} is too small")
+    cfg = cfg or TokenizerConfig()  # checked when built (config.MIN_VOCAB_SIZE and the rest)
     tagsets, sources = unique_tagsets_with_sources(tagsets_path)
     if not tagsets:
         raise InputError(f"{tagsets_path}: no tagsets to train a tokenizer on")
