@@ -9,10 +9,9 @@
 #   keys training never saw (the price: tagbert-base never saw those families varied).
 # - pairs: 4 pairs per group (the paper's 20 is for a planet of groups; a CPU budget sees a third of
 #   an epoch, so more distinct groups teach more than repeats); positives get generated irrelevant
-#   tags (at most 4 per text: tokens are what a CPU step pays for), anchors too; 30% of positives
-#   take the name of another tagset (real names carry words like Gallery or Café that the second
-#   release read as meaning); one-edit hard negatives favour road/lane and POI keys 4:1 and edit
-#   numbers to their neighbours.
+#   tags (at most 4 per text: tokens are what a CPU step pays for), anchors too; one-edit hard
+#   negatives favour road/lane and POI keys 4:1 and edit numbers to their neighbours.
+#   (pairs.swap_names 0.3 was tried for a third release and not shipped: docs/results.md.)
 # - tokenizer: 12,000 tokens; tags whose value is a number or yes/no are single tokens
 #   (tokenizer.whole_tags: numbers: `lanes=2`, `maxspeed=50`, `oneway=yes`), because the first
 #   release, with `lanes=` and `2` as separate tokens, learnt to ignore every number (lanes=2 vs 3
@@ -42,7 +41,6 @@ pairs:
   augment_multi_member: 0.5
   generated_irrelevant: 0.7
   anchor_irrelevant: 0.4
-  swap_names: 0.3
   hard_negatives: true
   focus_keys_weight: 4.0
   numeric_neighbours: 0.6
