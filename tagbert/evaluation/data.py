@@ -33,20 +33,26 @@ def load_run(run_dir: str | Path, matcher: KeyMatcher | None = None) -> RunData:
     from ..corpus import read_sources
     from ..extract import iter_tagsets, read_tagsets
 
-    run = Path(run_dir)
-    if not run.is_dir():
-        raise InputError(f"run folder not found: {run}")
-    for need in ("tagsets.parquet", "pairs/groups.parquet", "pairs/validation.parquet"):
-        if not (run / need).is_file():
-            raise InputError(f"{run}: no {need}; run 'tagbert prepare' first")
-    matcher = matcher or run_matcher(run)
-    rows = list(zip(iter_tagsets(read_tagsets(run / "tagsets.parquet")), read_sources(run / "tagsets.parquet")))
+    from ..runs import RunFolder
+
+    run = RunFolder.at(run_dir)
+    if not run.root.is_dir():
+        raise InputError(f"run folder not found: {run.root}")
+    validation = run.split("validation")
+    for need in (run.tagsets, run.groups, validation):
+        if not need.is_file():
+            raise InputError(f"{run.root}: no {need.relative_to(run.root).as_posix()}; run 'tagbert prepare' first")
+    matcher = matcher or run.matcher()
+    rows = list(zip(iter_tagsets(read_tagsets(run.tagsets)), read_sources(run.tagsets)))
     rows = [(ts, src) for (ts, _), src in rows if len(ts)]
-    groups = _read_pairs_table(run / "pairs" / "groups.parquet", ["relevant", "split"], only=True)
+    groups = _read_pairs_table(run.groups, ["relevant", "split"], only=True)
     val = {g["relevant"] for g in groups if g["split"] == "validation"}
-    held = [(ts, src) for ts, src in rows if len(matcher.relevant_subset(ts))
-            and serialize(matcher.relevant_subset(ts), sort=True) in val]
-    pairs = _read_pairs_table(run / "pairs" / "validation.parquet", ["anchor", "positive", "group_id"])
+    held = []
+    for ts, src in rows:
+        rel = matcher.relevant_subset(ts)
+        if len(rel) and serialize(rel, sort=True) in val:
+            held.append((ts, src))
+    pairs = _read_pairs_table(validation, ["anchor", "positive", "group_id"])
     return RunData([ts for ts, _ in rows], [ts for ts, _ in held], pairs,
                    [src for _, src in rows], [src for _, src in held])
 
