@@ -272,6 +272,19 @@ def _final_eval(trainer) -> dict:
     return trainer.evaluate()
 
 
+def _logged_triplets(row: dict, evaluator) -> dict | None:
+    """The held-out triplet scores ``evaluator`` logged in the evaluation ``row`` (the final one:
+    the same rows and model as a fresh scoring, so results.json reuses them), or None."""
+    if evaluator is None:
+        return None
+    prefix = f"eval_{evaluator.name}_"
+    scores = {k[len(prefix):]: v for k, v in row.items() if k.startswith(prefix)}
+    if "triplet_accuracy" not in scores:
+        return None
+    scores["triplets"] = int(scores["triplets"])
+    return scores
+
+
 def _write_outputs(model, trainer, cfg: RunConfig, run: RunFolder, seconds: float, final_eval: dict,
                    world: int) -> None:
     """Loss plot, results.json (losses, held-out triplets, probe panel) and the model folder."""
@@ -297,7 +310,8 @@ def _write_outputs(model, trainer, cfg: RunConfig, run: RunFolder, seconds: floa
         "first_train_loss": train_losses[0] if train_losses else None,
         "final_train_loss": train_losses[-1] if train_losses else None,
         "final_validation_loss": final_eval.get("eval_loss"),
-        "heldout_one_edit_triplets": heldout_triplets(embed, run.pairs, seed=t.seed),
+        "heldout_one_edit_triplets": (_logged_triplets(final_eval, trainer.evaluator)
+                                      or heldout_triplets(embed, run.pairs, seed=t.seed)),
         "probes": quick_probes(embed),
     }
     write_text(run.results, json.dumps(results, indent=2))

@@ -60,13 +60,20 @@ def test_loss_falls_and_embeddings_differ(tiny_run):
     # the held-out triplet evaluator runs with every validation loss and its last value is results.json's
     triplets = [r["eval_heldout_triplets_triplet_accuracy"] for r in rows if "eval_loss" in r]
     assert len(triplets) == len(evals) and all(0.0 <= t <= 1.0 for t in triplets)
-    final = json.loads((run / "results.json").read_text())["heldout_one_edit_triplets"]["triplet_accuracy"]
-    assert triplets[-1] == pytest.approx(final, abs=1e-6)  # the same rows and model: the last evaluation is at the last step
+    final = json.loads((run / "results.json").read_text())["heldout_one_edit_triplets"]
+    assert triplets[-1] == pytest.approx(final["triplet_accuracy"], abs=1e-6)  # the last evaluation is at the last step
     assert train[-1] < train[0] - 0.3, train
     assert evals[-1] < math.log(64)  # below chance at the tiny config's batch size
     from sentence_transformers import SentenceTransformer
 
     m = SentenceTransformer(str(run / "model"), device="cpu")
+    # results.json reuses the last logged evaluation: it equals scoring the saved model afresh
+    from tagbert.evaluation.triplets import heldout_triplets
+
+    fresh = heldout_triplets(lambda t: m.encode(t, batch_size=256), run / "pairs", seed=0)
+    assert fresh["triplets"] == final["triplets"] > 0
+    for key in ("triplet_accuracy", "mean_cos_irrelevant_edit", "mean_cos_meaningful_edit"):
+        assert fresh[key] == pytest.approx(final[key], abs=1e-5), key
     e = m.encode(["highway=primary", "building=yes", "amenity=cafe", "lanes=2;oneway=yes"])
     e = e / np.linalg.norm(e, axis=1, keepdims=True)
     cos = e @ e.T
