@@ -232,7 +232,7 @@ class TrainedModel(Writer):
                 for p in model.parameters():
                     p.add_(0.01)
         history = [{"step": 1, "loss": 3.0}, {"step": 2, "loss": 2.5, "eval_loss": 2.7}]
-        trainer = types.SimpleNamespace(state=types.SimpleNamespace(global_step=2 + version, log_history=history))
+        trainer = types.SimpleNamespace(evaluator=None, state=types.SimpleNamespace(global_step=2 + version, log_history=history))
         training._write_outputs(model, trainer, cfg, paths, 1.0, {"eval_loss": 2.7}, 1)
 
     def crash(self, mp, exc):
