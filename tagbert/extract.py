@@ -339,25 +339,34 @@ def _check_schema(schema: pa.Schema, path: str | Path) -> None:
             raise InputError(f"{path}: column {name!r} is {schema.field(name).type}, expected int64")
 
 
-def read_tagsets(path: str | os.PathLike) -> pa.Table:
-    """Read and validate a tagsets Parquet (from ``extract``). Returns the six columns in the
-    canonical schema (compatible types such as large_string are cast) with the file's metadata."""
-    import pyarrow.compute as pc
+def open_tagsets(path: str | os.PathLike):
+    """The ``pyarrow.parquet.ParquetFile`` of a tagsets Parquet whose schema has the six columns
+    with usable types; every problem is a one-line InputError naming the file."""
     import pyarrow.parquet as pq
 
     path = check_input_file(path, "a tagsets Parquet file")
     try:
         pf = pq.ParquetFile(path)
         _check_schema(pf.schema_arrow, path)
-        table = pf.read(columns=list(COLUMNS))
     except InputError:
         raise
     except (pa.ArrowException, OSError, ValueError) as e:
-        if path.name.lower().endswith(OSM_SUFFIXES):
-            raise InputError(f"{path}: an OSM file, not a tagsets Parquet; make one with "
-                             f"'tagbert extract {path} -o tagsets.parquet'") from None
-        msg = " ".join(str(e).split())
-        raise InputError(f"{path}: not a readable Parquet file [{msg}]") from None
+        raise _unreadable(path, e) from None
+    return pf
+
+
+def _unreadable(path: Path, e: BaseException) -> InputError:
+    if path.name.lower().endswith(OSM_SUFFIXES):
+        return InputError(f"{path}: an OSM file, not a tagsets Parquet; make one with "
+                          f"'tagbert extract {path} -o tagsets.parquet'")
+    return InputError(f"{path}: not a readable Parquet file [{' '.join(str(e).split())}]")
+
+
+def _checked(table: pa.Table, path: Path) -> pa.Table:
+    """``table`` (the six columns, or a part of the file's rows) cast to the tagsets schema, after
+    the value checks: no missing values, as many keys as values, count = nodes + ways + relations."""
+    import pyarrow.compute as pc
+
     meta = table.schema.metadata
     try:
         table = table.cast(SCHEMA.with_metadata(meta) if meta else SCHEMA)
@@ -374,6 +383,37 @@ def read_tagsets(path: str | os.PathLike) -> pa.Table:
         if not pc.all(pc.equal(table.column("count"), by_type)).as_py():
             raise InputError(f"{path}: a row's count is not nodes + ways + relations")
     return table
+
+
+def read_tagsets(path: str | os.PathLike) -> pa.Table:
+    """Read and validate a tagsets Parquet (from ``extract``). Returns the six columns in the
+    canonical schema (compatible types such as large_string are cast) with the file's metadata."""
+    pf = open_tagsets(path)
+    path = Path(path)
+    try:
+        table = pf.read(columns=list(COLUMNS))
+    except (pa.ArrowException, OSError, ValueError) as e:
+        raise _unreadable(path, e) from None
+    return _checked(table, path)
+
+
+def iter_tagset_batches(path: str | os.PathLike, *, batch_rows: int = 1 << 15,
+                        extra: Iterable[str] = ()) -> Iterator[pa.Table]:
+    """The rows of a tagsets Parquet in tables of at most ``batch_rows`` rows, in file order, each
+    checked as :func:`read_tagsets` checks the whole file (so memory is bounded by the batch, not
+    the file); ``extra`` columns (``source``) come after the six, uncast."""
+    pf = open_tagsets(path)
+    path = Path(path)
+    extra = [c for c in extra if c in pf.schema_arrow.names]
+    try:
+        for batch in pf.iter_batches(batch_size=batch_rows, columns=list(COLUMNS) + extra):
+            table = pa.Table.from_batches([batch])
+            checked = _checked(table.select(list(COLUMNS)), path)
+            for name in extra:
+                checked = checked.append_column(name, table.column(name))
+            yield checked
+    except (pa.ArrowException, OSError) as e:
+        raise _unreadable(path, e) from None
 
 
 def iter_tagsets(table: pa.Table) -> Iterator[tuple[Tagset, int]]:
