@@ -98,8 +98,10 @@ def quality(encoders: dict, pairs: str, texts: list[str]) -> None:
     cos = (a * b).sum(1) / (np.linalg.norm(a, axis=1) * np.linalg.norm(b, axis=1))
     print(f"\nint8 vs PyTorch on {len(cos)} real tagsets: cosine between their embeddings min {cos.min():.4f}, "
           f"mean {cos.mean():.4f}")
-    if not (Path(pairs) / "validation.parquet").is_file():
-        print(f"(no {pairs}/validation.parquet: triplet quality check skipped; pass --pairs RUN/pairs)")
+    from tagbert.runs import pair_files
+
+    if not pair_files(pairs, "validation", required=False):
+        print(f"(no validation pairs in {pairs}: triplet quality check skipped; pass --pairs RUN/pairs)")
         return
     print(f"held-out one-edit triplets ({pairs}):")
     for name, fn in (("PyTorch", ref), ("ONNX int8", q)):

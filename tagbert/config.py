@@ -75,7 +75,7 @@ class TokenizerConfig(_Checked):
     rules = {"vocab_size": (lambda v: v >= MIN_VOCAB_SIZE,
                             f"must be at least {MIN_VOCAB_SIZE} (5 special tokens and 50 more)"),
              "min_frequency": _AT_LEAST_0, "heldout_fraction": _FRACTION_BELOW_1,
-             "whole_tags": _one_of("none", "numbers", "all")}
+             "whole_tags": _one_of("none", "numbers", "all"), "max_texts": _AT_LEAST_1}
 
     vocab_size: int = 8000
     """WordPiece vocabulary size. OSM tag text is a small language: ~8k covers keys, common
@@ -91,6 +91,10 @@ class TokenizerConfig(_Checked):
     (tags whose value is a number or yes/no: ``lanes=2``, ``maxspeed=50``, ``oneway=yes``; word
     values such as ``highway=primary`` stay split) or ``all`` (every tag whose value has no
     whitespace). A rarer whole tag is the key plus ``##`` pieces of its value."""
+    max_texts: int = 1_000_000
+    """At most this many unique tagsets train the tokenizer: above it, a fixed sample chosen by
+    a hash of each tagset (independent of the input's order). Bounds memory and time at planet
+    scale; the bundled configs (170k tagsets) stay below it, so their tokenizers are unchanged."""
     seed: int = 0
 
 
@@ -101,7 +105,9 @@ class PairsConfig(_Checked):
              "augment_multi_member": _FRACTION, "drop_irrelevant": _FRACTION, "transplant_max": _AT_LEAST_0,
              "generated_irrelevant": _FRACTION, "anchor_irrelevant": _FRACTION, "generated_max_tags": _AT_LEAST_1,
              "swap_names": _FRACTION,
-             "focus_keys_weight": _POSITIVE, "numeric_neighbours": _FRACTION}
+             "focus_keys_weight": _POSITIVE, "numeric_neighbours": _FRACTION,
+             "shard_rows": _AT_LEAST_1, "max_donors": _AT_LEAST_1, "max_relevant_tags": _AT_LEAST_1,
+             "max_values_per_key": _AT_LEAST_1, "max_names": _AT_LEAST_1}
 
     pairs_per_group: int = 20
     """(anchor, positive) pairs drawn per relevant group (paper: 20)."""
@@ -140,6 +146,22 @@ class PairsConfig(_Checked):
     """Probability that a numeric value (``lanes=2``, ``maxspeed=50``, ``30 mph``) is edited to a
     neighbouring number (3, 60, 40 mph) rather than to another value seen with the key, so the
     model learns to read numbers instead of memorising values."""
+    shard_rows: int = 500_000
+    """Pair rows per Parquet shard (``train-00000.parquet``, ...); a shard is held in memory
+    while it is written (~150 MB at 500k rows with negatives)."""
+    max_donors: int = 1_000_000
+    """At most this many real irrelevant-tag sets per split to transplant from (a fixed hashed
+    sample above it); the bundled configs stay below it, so their pairs are unchanged."""
+    max_relevant_tags: int = 2_000_000
+    """At most this many relevant tags per split (counted once per group) that a hard negative
+    may add (a fixed hashed sample above it)."""
+    max_values_per_key: int = 100_000
+    """At most this many values per meaningful key (the most frequent) that a hard negative may
+    change a value to."""
+    max_names: int = 1_000_000
+    """With ``swap_names``: at most this many names per split (one per member that has a name,
+    repeats included) to swap in (a fixed hashed sample above it); the bundled data stays below
+    it, so the swapped names are those of the whole split."""
     seed: int = 0
 
 

@@ -7,17 +7,35 @@ those the positive is synthesised by changing only irrelevant tags: some are dro
 are transplanted from real tagsets of the same split. Every text is written with its tags in a
 fresh random order, so the model learns that order does not matter.
 
-Outputs (a folder): ``train.parquet`` and ``validation.parquet`` (columns ``anchor``,
-``positive``, [``negative``,] ``group_id``, [``negative_group_id``]), ``groups.parquet`` (one row
-per group: ``group_id``, ``relevant`` text, ``members``, ``occurrences``, ``split``) and
-``meta.json`` (counts and the config). Same input, config and seed give byte-identical files.
+Outputs (a folder): the shards ``train-00000.parquet``, ``train-00001.parquet``, ... and
+``validation-00000.parquet``, ... of at most ``pairs.shard_rows`` rows each (columns ``anchor``,
+``positive``, [``negative``,] ``group_id``, [``negative_group_id``]; :func:`pair_files` lists them
+and :func:`load_pairs` loads a split's shards as one ``datasets.Dataset``), ``groups.parquet`` (one
+row per group: ``group_id``, ``relevant`` text, ``members``, ``occurrences``, ``split``) and
+``meta.json`` (counts, shards and the config). Same input, config and seed give byte-identical
+files.
+
+At scale (:func:`build_pairs`), memory is bounded by batches, not by the corpus: the relevant
+subset of every tagset is computed over streamed record batches, DuckDB sorts the members by
+relevant subset out of core (under a memory limit, spilling to disk), and the sampler reads the
+groups back in that order, group by group, writing shards as it goes. The state a split's sampler
+draws from (irrelevant-tag donors, relevant tags, values per key and, with ``pairs.swap_names``,
+names) is capped by ``pairs.max_donors``, ``pairs.max_relevant_tags``, ``pairs.max_values_per_key``
+and ``pairs.max_names``; below the caps it is exactly the whole split, so the rows equal those of
+the in-memory algorithm (:func:`group_tagsets` + :class:`PairSampler`), which is what a corpus of
+the bundled size gets.
 """
 from __future__ import annotations
 
+import hashlib
+import heapq
 import json
 import random
 import re
+import shutil
+import tempfile
 from collections import defaultdict
+from collections.abc import Iterable, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -25,8 +43,9 @@ from .config import PairsConfig
 from .errors import InputError
 from .io import atomic_path
 from .relevance import KeyMatcher
+from .runs import pair_files, shard_name  # the shard layout lives in runs.py; pair_files is re-exported
 from .splits import in_share
-from .tags import Tagset, serialize
+from .tags import Tagset, parse, serialize
 
 SPLITS = ("train", "validation")
 NO_GROUP = -1
@@ -108,30 +127,59 @@ class _WeightedChoice:
         return rng.choice(others) if others else None
 
 
-class PairSampler:
-    """Draws pairs (and one-edit hard negatives) for the groups of one split."""
+@dataclass
+class SplitState:
+    """What a split's sampler draws from besides its groups: ``donors`` (the irrelevant subsets
+    of the split's members, as tag pairs), ``values`` (per meaningful key, the values seen with it),
+    ``relevant_tags`` (every relevant tag of every group, repeats included) and, for
+    ``swap_names``, ``names`` (the ``name`` of every member that has one, repeats included)."""
 
-    def __init__(self, groups: list[Group], matcher: KeyMatcher, cfg: PairsConfig,
-                 known_groups: dict[tuple, int], forbidden_groups: set[int], generator=None):
-        self.groups, self.matcher, self.cfg, self.generator = groups, matcher, cfg, generator
-        self.known_groups, self.forbidden = known_groups, forbidden_groups
-        self.rng = random.Random(f"{cfg.seed}:{groups[0].split if groups else ''}")
-        # donors of irrelevant tags, and the values seen with every meaningful key, in this split
-        self.donors: list[tuple[tuple[str, str], ...]] = []
+    donors: Sequence
+    values: dict
+    relevant_tags: Sequence
+    names: Sequence = ()
+
+    @classmethod
+    def of_groups(cls, groups: Iterable[Group], matcher: KeyMatcher, *, names: bool = False) -> "SplitState":
+        """The state of a list of groups in memory, uncapped (``names`` only when asked for)."""
+        donors: list[tuple[tuple[str, str], ...]] = []
         values: dict[str, dict[str, int]] = defaultdict(lambda: defaultdict(int))
-        self.relevant_tags: list[tuple[str, str]] = []
-        self.names: list[str] = []   # every name of the split, as often as it occurs
+        relevant_tags: list[tuple[str, str]] = []
+        name_list: list[str] = []
         for g in groups:
             for m in g.members:
                 irr = matcher.irrelevant_subset(m)
                 if len(irr):
-                    self.donors.append(irr.pairs)
-                if cfg.swap_names and "name" in irr:
-                    self.names.append(irr["name"])
+                    donors.append(irr.pairs)
+                if names and "name" in irr:
+                    name_list.append(irr["name"])
             for k, v in g.relevant.pairs:
                 values[k][v] += 1
-                self.relevant_tags.append((k, v))
-        self.values = {k: _WeightedChoice(c) for k, c in values.items()}
+                relevant_tags.append((k, v))
+        return cls(donors, {k: _WeightedChoice(c) for k, c in values.items()}, relevant_tags, name_list)
+
+
+class PairSampler:
+    """Draws pairs (and one-edit hard negatives) for the groups of one split.
+
+    ``known_groups`` maps a relevant subset's canonical form to its group id (``.get``) and
+    ``forbidden_groups`` holds the other split's group ids (``in``). ``state`` (a
+    :class:`SplitState`) defaults to the state of ``groups``; the streaming :func:`build_pairs`
+    passes its own, with ``groups`` empty and the groups given to :meth:`sample_group` one by one.
+    """
+
+    def __init__(self, groups: list[Group], matcher: KeyMatcher, cfg: PairsConfig,
+                 known_groups, forbidden_groups, generator=None, *, split: str | None = None,
+                 state: SplitState | None = None):
+        self.groups, self.matcher, self.cfg, self.generator = groups, matcher, cfg, generator
+        self.known_groups, self.forbidden = known_groups, forbidden_groups
+        if split is None:
+            split = groups[0].split if groups else ""
+        self.rng = random.Random(f"{cfg.seed}:{split}")
+        # donors of irrelevant tags, and the values seen with every meaningful key, in this split
+        state = state or SplitState.of_groups(groups, matcher, names=bool(cfg.swap_names))
+        self.donors, self.values, self.relevant_tags = state.donors, state.values, state.relevant_tags
+        self.names = state.names
 
     # -- positives -----------------------------------------------------------------------------
     def vary_irrelevant(self, ts: Tagset) -> Tagset:
@@ -215,23 +263,32 @@ class PairSampler:
                 return neg, gid
         return None
 
-    def rows(self) -> dict[str, list]:
-        cfg, rng = self.cfg, self.rng
+    def new_columns(self) -> dict[str, list]:
         cols: dict[str, list] = {"anchor": [], "positive": [], "group_id": []}
-        if cfg.hard_negatives:
+        if self.cfg.hard_negatives:
             cols["negative"], cols["negative_group_id"] = [], []
+        return cols
+
+    def sample_group(self, g: Group, cols: dict[str, list]) -> None:
+        """Append ``pairs_per_group`` rows of group ``g`` to ``cols`` (fewer when no hard negative
+        can be made); the RNG stream goes on from the previous group."""
+        cfg, rng = self.cfg, self.rng
+        for _ in range(cfg.pairs_per_group):
+            a, p = self.positive_pair(g)
+            if cfg.hard_negatives:
+                hn = self.hard_negative(a)
+                if hn is None:
+                    continue  # no edit possible (a single tag with a single value seen)
+                cols["negative"].append(serialize(hn[0], rng=rng))
+                cols["negative_group_id"].append(hn[1])
+            cols["anchor"].append(serialize(a, rng=rng))
+            cols["positive"].append(serialize(p, rng=rng))
+            cols["group_id"].append(g.group_id)
+
+    def rows(self) -> dict[str, list]:
+        cols = self.new_columns()
         for g in self.groups:
-            for _ in range(cfg.pairs_per_group):
-                a, p = self.positive_pair(g)
-                if cfg.hard_negatives:
-                    hn = self.hard_negative(a)
-                    if hn is None:
-                        continue  # no edit possible (a single tag with a single value seen)
-                    cols["negative"].append(serialize(hn[0], rng=rng))
-                    cols["negative_group_id"].append(hn[1])
-                cols["anchor"].append(serialize(a, rng=rng))
-                cols["positive"].append(serialize(p, rng=rng))
-                cols["group_id"].append(g.group_id)
+            self.sample_group(g, cols)
         return cols
 
 
@@ -264,14 +321,400 @@ def _write_parquet(table, path: Path) -> None:
     pq.write_table(table, path, compression="zstd")
 
 
-def build_pairs(tagsets_path: str | Path, out_dir: str | Path, cfg: PairsConfig | None = None,
-                matcher: KeyMatcher | None = None, *, generator=None) -> dict:
-    """Read an extract (or a corpus), group, sample pairs, split by group, write the pair dataset
-    folder. ``generator`` (an :class:`~tagbert.irrelevant_tags.IrrelevantTagGenerator`) is used
-    for ``generated_irrelevant`` / ``anchor_irrelevant``; the default generator uses every family."""
+# -- bounded state ----------------------------------------------------------------------------------
+_MASK64 = (1 << 64) - 1
+
+
+def _mix64(x: int) -> int:
+    """splitmix64's finaliser: a fixed pseudo-random 64-bit number for each integer."""
+    x = (x + 0x9E3779B97F4A7C15) & _MASK64
+    x = ((x ^ (x >> 30)) * 0xBF58476D1CE4E5B9) & _MASK64
+    x = ((x ^ (x >> 27)) * 0x94D049BB133111EB) & _MASK64
+    return x ^ (x >> 31)
+
+
+class _BottomK:
+    """At most ``cap`` items of a stream: every item, in stream order, while the stream has at
+    most ``cap``; beyond that the ``cap`` items whose position has the smallest hash (fixed by
+    ``salt``), still in stream order. The stream order here is the sorted order of the groups, so
+    the choice depends on the data and the seed only, never on the input's row order."""
+
+    def __init__(self, cap: int, salt: int):
+        self.cap, self.salt, self.seen, self.heap = cap, salt & _MASK64, 0, []
+
+    def add(self, item) -> None:
+        i = self.seen
+        self.seen += 1
+        if self.cap <= 0:
+            return
+        h = _mix64(i ^ self.salt)
+        if len(self.heap) < self.cap:
+            heapq.heappush(self.heap, (-h, i, item))
+        elif h < -self.heap[0][0]:
+            heapq.heapreplace(self.heap, (-h, i, item))
+
+    def items(self) -> list:
+        return [item for _, _, item in sorted(self.heap, key=lambda e: e[1])]
+
+
+class _Donors(Sequence):
+    """Irrelevant subsets kept as one string each (compact), read back as tag pairs: the keys and
+    values joined by NUL, or, for the rare tagset with a NUL in a tag, NUL + its tag string."""
+
+    def __init__(self, texts: list[str]):
+        self.texts = texts
+
+    @staticmethod
+    def encode(pairs: tuple[tuple[str, str], ...]) -> str:
+        flat = [x for pair in pairs for x in pair]
+        if any("\0" in x for x in flat):
+            return "\0" + serialize(Tagset(pairs))
+        return "\0".join(flat)
+
+    def __len__(self) -> int:
+        return len(self.texts)
+
+    def __getitem__(self, i):
+        text = self.texts[i]
+        if text.startswith("\0"):  # a key is never empty, so a plain join never starts with NUL
+            return parse(text[1:]).pairs
+        flat = text.split("\0")
+        return tuple(zip(flat[::2], flat[1::2]))
+
+
+class _Members(Sequence):
+    """A group's members kept as key and value lists; a Tagset is built when a member is drawn."""
+
+    def __init__(self, keys: list, values: list):
+        self.keys, self.values, self._cache = keys, values, {}
+
+    def __len__(self) -> int:
+        return len(self.keys)
+
+    def __getitem__(self, i):
+        if isinstance(i, slice):
+            return [self[j] for j in range(*i.indices(len(self)))]
+        ts = self._cache.get(i)
+        if ts is None:
+            if len(self._cache) > 64:
+                self._cache.clear()
+            ts = self._cache[i] = Tagset(list(zip(self.keys[i], self.values[i])))
+        return ts
+
+
+def _canonical_hash(canonical: tuple) -> int:
+    """64 bits of blake2b of the canonical form's ``repr`` (which no two tagsets share)."""
+    return int.from_bytes(hashlib.blake2b(repr(canonical).encode(), digest_size=8).digest(), "big")
+
+
+class GroupIndex:
+    """Relevant subset (canonical form) -> group id, in 16 bytes per group: a sorted array of
+    64-bit hashes of the groups' canonical forms and the group id of each. ``get`` takes a hash
+    match for the group (a tagset that is no group matches one with probability about
+    groups / 2**64 per lookup; two groups that share a hash are refused when the index is built)."""
+
+    def __init__(self, hashes, splits):
+        import numpy as np
+
+        h = np.asarray(hashes, dtype=np.uint64)
+        self.order = np.argsort(h, kind="stable")
+        self.sorted = h[self.order]
+        if len(h) > 1 and bool((self.sorted[1:] == self.sorted[:-1]).any()):
+            raise RuntimeError("two relevant groups share a 64-bit hash; please report this input")
+        self.splits = np.asarray(splits, dtype=np.uint8)
+
+    def get(self, canonical, default=NO_GROUP) -> int:
+        import numpy as np
+
+        if not canonical:
+            return default
+        h = np.uint64(_canonical_hash(tuple(canonical)))
+        i = int(np.searchsorted(self.sorted, h))
+        if i < len(self.sorted) and self.sorted[i] == h:
+            return int(self.order[i])
+        return default
+
+    def __len__(self) -> int:
+        return len(self.sorted)
+
+
+class _OtherSplit:
+    """The group ids of the splits other than ``split`` (``gid in forbidden``), from the index."""
+
+    def __init__(self, index: GroupIndex, split: str):
+        self.splits, self.code = index.splits, SPLITS.index(split)
+
+    def __contains__(self, gid) -> bool:
+        return gid != NO_GROUP and int(self.splits[gid]) != self.code
+
+
+# -- writing --------------------------------------------------------------------------------------
+def _pairs_schema(cfg: PairsConfig):
     import pyarrow as pa
 
-    from .extract import iter_tagsets, read_tagsets
+    schema = [("anchor", pa.string()), ("positive", pa.string())]
+    if cfg.hard_negatives:
+        schema.append(("negative", pa.string()))
+    schema.append(("group_id", pa.int64()))
+    if cfg.hard_negatives:
+        schema.append(("negative_group_id", pa.int64()))
+    return schema
+
+
+class _Shards:
+    """Rows appended in order, written as ``{split}-00000.parquet``, ... of exactly
+    ``shard_rows`` rows each (the last one fewer; one empty shard when there are no rows), so the
+    shards depend only on the rows and ``shard_rows``, not on how the rows were appended."""
+
+    def __init__(self, folder: Path, split: str, schema, shard_rows: int):
+        self.folder, self.split, self.schema, self.shard_rows = folder, split, schema, shard_rows
+        self.pending, self.pending_rows, self.rows, self.files = [], 0, 0, []
+
+    def add(self, cols: dict[str, list]) -> None:
+        import pyarrow as pa
+
+        table = pa.table({n: pa.array(cols[n], t) for n, t in self.schema})
+        if table.num_rows:
+            self.pending.append(table)
+            self.pending_rows += table.num_rows
+            self.rows += table.num_rows
+        while self.pending_rows >= self.shard_rows:
+            self._write(self.shard_rows)
+
+    def _write(self, n: int) -> None:
+        import pyarrow as pa
+
+        if self.pending:
+            table = pa.concat_tables(self.pending)
+        else:
+            table = pa.table({name: pa.array([], t) for name, t in self.schema})
+        head, rest = table.slice(0, n), table.slice(n)
+        name = shard_name(self.split, len(self.files))
+        _write_parquet(head.combine_chunks(), self.folder / name)
+        self.files.append(name)
+        self.pending, self.pending_rows = ([rest] if rest.num_rows else []), rest.num_rows
+
+    def close(self) -> list[str]:
+        if self.pending_rows or not self.files:
+            self._write(self.pending_rows)
+        return self.files
+
+
+class _TableWriter:
+    """A Parquet file written by a ``ParquetWriter`` in row groups of ``rows_per_group`` rows
+    from column lists appended in chunks; a file of at most one row group is byte-identical to
+    ``pq.write_table`` of the whole table."""
+
+    def __init__(self, path: Path, schema, rows_per_group: int = 1 << 20):
+        import pyarrow as pa
+
+        self.path, self.rows_per_group = path, rows_per_group
+        self.schema = pa.schema([pa.field(n, t) for n, t in schema])
+        self.pending, self.pending_rows, self.writer, self.rows = [], 0, None, 0
+
+    def add(self, cols: dict[str, list]) -> None:
+        import pyarrow as pa
+
+        table = pa.table({f.name: pa.array(cols[f.name], f.type) for f in self.schema}, schema=self.schema)
+        self.pending.append(table)
+        self.pending_rows += table.num_rows
+        self.rows += table.num_rows
+        while self.pending_rows >= self.rows_per_group:
+            self._flush(self.rows_per_group)
+
+    def _flush(self, n: int) -> None:
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        table = pa.concat_tables(self.pending) if self.pending else self.schema.empty_table()
+        if self.writer is None:
+            self.writer = pq.ParquetWriter(self.path, self.schema, compression="zstd")
+        self.writer.write_table(table.slice(0, n).combine_chunks())
+        rest = table.slice(n)
+        self.pending, self.pending_rows = ([rest] if rest.num_rows else []), rest.num_rows
+
+    def close(self) -> None:
+        if self.pending_rows or self.writer is None:
+            self._flush(self.pending_rows)
+        self.writer.close()
+
+
+# -- the streaming build ----------------------------------------------------------------------------
+def _members_file(tagsets_path, matcher: KeyMatcher, path: Path, batch_rows: int,
+                  names: bool = False) -> tuple[int, int]:
+    """Pass 1 over the corpus, in batches: every tagset with a relevant tag as one row of ``path``
+    (its relevant subset in canonical order, its tags in their own order, its irrelevant subset as
+    a tag string, its irrelevant ``name`` if ``names``, count, row number). Returns (tagsets read,
+    tagsets without relevant tags)."""
+    import pyarrow as pa
+
+    from .extract import iter_tagset_batches
+
+    strings = pa.list_(pa.string())
+    writer = _TableWriter(path, [("rel_keys", strings), ("rel_values", strings), ("keys", strings),
+                                 ("values", strings), ("donor", pa.string()), ("name", pa.string()),
+                                 ("count", pa.int64()), ("row", pa.int64())], rows_per_group=batch_rows)
+    rows = dropped = 0
+    for table in iter_tagset_batches(tagsets_path, batch_rows=batch_rows):
+        cols: dict[str, list] = {n: [] for n in ("rel_keys", "rel_values", "keys", "values", "donor", "name",
+                                                 "count", "row")}
+        keys, values, counts = (table.column(n).to_pylist() for n in ("keys", "values", "count"))
+        for k, v, c in zip(keys, values, counts):
+            ts = Tagset.from_osm(k, v)
+            rel = matcher.relevant_subset(ts)
+            rows += 1
+            if not len(rel):
+                dropped += 1
+                continue
+            irr = matcher.irrelevant_subset(ts)
+            canon = rel.canonical
+            cols["rel_keys"].append([kk for kk, _ in canon])
+            cols["rel_values"].append([vv for _, vv in canon])
+            cols["keys"].append([kk for kk, _ in ts.pairs])
+            cols["values"].append([vv for _, vv in ts.pairs])
+            cols["donor"].append(_Donors.encode(irr.pairs) if len(irr) else None)
+            cols["name"].append(irr["name"] if names and "name" in irr else None)
+            cols["count"].append(c)
+            cols["row"].append(rows - 1)
+        writer.add(cols)
+    writer.close()
+    return rows, dropped
+
+
+def _group_members(con, members: Path, work: Path, cfg: PairsConfig, groups_path: Path,
+                   batch_rows: int, shard_rows: int) -> dict:
+    """Pass 2: DuckDB sorts the members by (relevant subset, tagset, row) out of core; the sorted
+    stream is cut into groups (ids in that order), which are written to ``groups_path``, their
+    members to one file per split, and the split state is collected (capped)."""
+    import pyarrow as pa
+
+    from .extract_duckdb import _sql_string
+
+    strings = pa.list_(pa.string())
+    member_schema = [("group_id", pa.int64()), ("keys", strings), ("values", strings)]
+    split_files = {s: _TableWriter(work / f"{s}.members.parquet", member_schema, rows_per_group=batch_rows)
+                   for s in SPLITS}
+    rel_tags = _TableWriter(work / "relevant_tags.parquet",
+                            [("split", pa.string()), ("k", pa.string()), ("v", pa.string())], rows_per_group=batch_rows)
+    groups_out = _TableWriter(groups_path, [("group_id", pa.int64()), ("relevant", pa.string()),
+                                            ("members", pa.int64()), ("occurrences", pa.int64()),
+                                            ("split", pa.string())], rows_per_group=shard_rows)
+    salt = _mix64(cfg.seed)
+    donors = {s: _BottomK(cfg.max_donors, salt ^ 1 ^ (i << 8)) for i, s in enumerate(SPLITS)}
+    tags = {s: _BottomK(cfg.max_relevant_tags, salt ^ 2 ^ (i << 8)) for i, s in enumerate(SPLITS)}
+    names = {s: _BottomK(cfg.max_names, salt ^ 3 ^ (i << 8)) for i, s in enumerate(SPLITS)}
+    hashes, split_codes = [], bytearray()
+    counts = {"groups": 0, "multi_member_groups": 0, **{f"{s}_groups": 0 for s in SPLITS}}
+
+    query = f"""SELECT rel_keys, rel_values, keys, "values", donor, name, count FROM read_parquet({_sql_string(members)})
+                ORDER BY list_zip(rel_keys, rel_values), list_sort(list_zip(keys, "values")), row"""
+    reader = con.execute(query).to_arrow_reader(batch_rows)
+    group_cols = {"group_id": [], "relevant": [], "members": [], "occurrences": [], "split": []}
+    current = None  # [rel_keys, rel_values, split, members, occurrences]
+
+    def finish(g) -> None:
+        group_cols["members"].append(g[3])
+        group_cols["occurrences"].append(g[4])
+        counts["multi_member_groups"] += g[3] >= 2
+
+    for batch in reader:
+        rk, rv, ks, vs, ds, ns, cs = (batch.column(i).to_pylist() for i in range(7))
+        member_cols = {s: {"group_id": [], "keys": [], "values": []} for s in SPLITS}
+        tag_cols = {"split": [], "k": [], "v": []}
+        for rkeys, rvals, k, v, donor, name, c in zip(rk, rv, ks, vs, ds, ns, cs):
+            if current is None or rkeys != current[0] or rvals != current[1]:
+                if current is not None:
+                    finish(current)
+                gid = counts["groups"]
+                counts["groups"] += 1
+                canonical = tuple(zip(rkeys, rvals))  # rel_keys, rel_values are in canonical order
+                text = serialize(Tagset(canonical), sort=True)
+                split = _split_of(text, cfg.val_fraction, cfg.seed)
+                counts[f"{split}_groups"] += 1
+                hashes.append(_canonical_hash(canonical))
+                split_codes.append(SPLITS.index(split))
+                for col, val in zip(("group_id", "relevant", "split"), (gid, text, split)):
+                    group_cols[col].append(val)
+                for kk, vv in zip(rkeys, rvals):
+                    tags[split].add((kk, vv))
+                    tag_cols["split"].append(split)
+                    tag_cols["k"].append(kk)
+                    tag_cols["v"].append(vv)
+                current = [rkeys, rvals, split, 0, 0]
+            split, gid = current[2], counts["groups"] - 1
+            current[3] += 1
+            current[4] += c
+            if donor is not None:
+                donors[split].add(donor)
+            if name is not None:
+                names[split].add(name)
+            mc = member_cols[split]
+            mc["group_id"].append(gid)
+            mc["keys"].append(k)
+            mc["values"].append(v)
+        for s in SPLITS:
+            if member_cols[s]["group_id"]:
+                split_files[s].add(member_cols[s])
+        rel_tags.add(tag_cols)
+        done = len(group_cols["members"])  # the open group's counts are not final yet
+        if done >= batch_rows:
+            groups_out.add({c: vals[:done] for c, vals in group_cols.items()})
+            group_cols = {c: vals[done:] for c, vals in group_cols.items()}
+    if current is not None:
+        finish(current)
+    groups_out.add(group_cols)
+    for w in (*split_files.values(), rel_tags, groups_out):
+        w.close()
+    return {"counts": counts, "index": GroupIndex(hashes, split_codes),
+            "donors": donors, "tags": tags, "names": names}
+
+
+def _value_counts(con, path: Path, cap: int) -> dict[str, dict[str, dict[str, int]]]:
+    """Per split and meaningful key, how many groups have each value (DuckDB ``GROUP BY``); at
+    most ``cap`` values per key, the most frequent (ties: the smaller value)."""
+    from .extract_duckdb import _sql_string
+
+    out: dict[str, dict[str, dict[str, int]]] = {s: {} for s in SPLITS}
+    reader = con.execute(f"""
+        SELECT split, k, v, n FROM (
+            SELECT split, k, v, count(*) AS n FROM read_parquet({_sql_string(path)}) GROUP BY split, k, v)
+        QUALIFY row_number() OVER (PARTITION BY split, k ORDER BY n DESC, v) <= {int(cap)}""").to_arrow_reader(1 << 16)
+    for batch in reader:
+        for split, k, v, n in zip(*(batch.column(i).to_pylist() for i in range(4))):
+            out[split].setdefault(k, {})[v] = n
+    return out
+
+
+def _iter_groups(path: Path, split: str, batch_rows: int):
+    """The groups of a split's members file (rows sorted by group), one :class:`Group` at a time."""
+    import pyarrow.parquet as pq
+
+    gid, keys, values = None, [], []
+    for batch in pq.ParquetFile(path).iter_batches(batch_size=batch_rows):
+        gids, ks, vs = (batch.column(i).to_pylist() for i in range(3))
+        for g, k, v in zip(gids, ks, vs):
+            if g != gid:
+                if gid is not None:
+                    yield Group(gid, Tagset(), _Members(keys, values), split=split)
+                gid, keys, values = g, [], []
+            keys.append(k)
+            values.append(v)
+    if gid is not None:
+        yield Group(gid, Tagset(), _Members(keys, values), split=split)
+
+
+def build_pairs(tagsets_path: str | Path, out_dir: str | Path, cfg: PairsConfig | None = None,
+                matcher: KeyMatcher | None = None, *, generator=None, batch_rows: int = 1 << 15, memory_limit: str | None = None, threads: int | None = None,
+                temp_directory: str | Path | None = None) -> dict:
+    """Read an extract (or a corpus), group, sample pairs, split by group, write the pair dataset
+    folder. ``generator`` (an :class:`~tagbert.irrelevant_tags.IrrelevantTagGenerator`) is used
+    for ``generated_irrelevant`` / ``anchor_irrelevant``; the default generator uses every family.
+
+    Streams in batches of ``batch_rows`` rows (the output does not depend on it); DuckDB runs
+    under ``memory_limit`` (default 1GB) with ``threads`` and spills to ``temp_directory``
+    (default: a temporary folder), where the intermediate files go too."""
+    from . import extract_duckdb as ddb
+    from .extract import open_tagsets
 
     cfg = cfg or PairsConfig()
     matcher = matcher or KeyMatcher.default()
@@ -279,54 +722,73 @@ def build_pairs(tagsets_path: str | Path, out_dir: str | Path, cfg: PairsConfig 
         from .irrelevant_tags import IrrelevantTagGenerator
 
         generator = IrrelevantTagGenerator(matcher)
-    tagsets = list(iter_tagsets(read_tagsets(tagsets_path)))
-    groups, dropped = group_tagsets(tagsets, matcher, val_fraction=cfg.val_fraction, seed=cfg.seed)
-    if not groups:
-        raise InputError(f"{tagsets_path}: no tagset has a relevant tag; nothing to pair")
-    known = {g.relevant.canonical: g.group_id for g in groups}
-    by_split = {s: [g for g in groups if g.split == s] for s in SPLITS}
-    report = {"tagsets": len(tagsets), "dropped_no_relevant_tags": dropped, "groups": len(groups),
-              "multi_member_groups": sum(len(g.members) >= 2 for g in groups)}
-    tables = {}
-    for split in SPLITS:
-        other = {g.group_id for s in SPLITS if s != split for g in by_split[s]}
-        cols = PairSampler(by_split[split], matcher, cfg, known, other, generator).rows() if by_split[split] else {
-            "anchor": [], "positive": [], "group_id": []}
-        schema = [("anchor", pa.string()), ("positive", pa.string())]
-        if cfg.hard_negatives:
-            schema.append(("negative", pa.string()))
-            cols.setdefault("negative", [])
-        schema.append(("group_id", pa.int64()))
-        if cfg.hard_negatives:
-            schema.append(("negative_group_id", pa.int64()))
-            cols.setdefault("negative_group_id", [])
-        tables[split] = pa.table({n: pa.array(cols[n], t) for n, t in schema})
-        report[f"{split}_groups"] = len(by_split[split])
-        report[f"{split}_pairs"] = tables[split].num_rows
-    if tables["train"].num_rows == 0:
-        raise InputError("no training pairs: every group fell in the validation split; lower val_fraction")
-    groups_table = pa.table({
-        "group_id": pa.array([g.group_id for g in groups], pa.int64()),
-        "relevant": [serialize(g.relevant, sort=True) for g in groups],
-        "members": pa.array([len(g.members) for g in groups], pa.int64()),
-        "occurrences": pa.array([g.occurrences for g in groups], pa.int64()),
-        "split": [g.split for g in groups],
-    })
-    meta = {"source": str(tagsets_path), "config": asdict(cfg), "irrelevant_patterns": len(matcher), **report}
-    with atomic_path(out_dir, is_dir=True) as tmp:
-        for split, table in tables.items():
-            _write_parquet(table, tmp / f"{split}.parquet")
-        _write_parquet(groups_table, tmp / "groups.parquet")
-        (tmp / "meta.json").write_text(json.dumps(meta, indent=2, sort_keys=True) + "\n")
+    open_tagsets(tagsets_path)  # a bad input fails here, before any work
+    work = Path(tempfile.mkdtemp(prefix="tagbert-pairs-", dir=temp_directory))
+    try:
+        with atomic_path(out_dir, is_dir=True) as tmp:
+            members = work / "members.parquet"
+            n_tagsets, dropped = _members_file(tagsets_path, matcher, members, batch_rows, names=bool(cfg.swap_names))
+            with ddb.session(threads=threads, memory_limit=memory_limit or "1GB", temp_directory=work / "duckdb",
+                             spatial=False) as con:
+                grouped = _group_members(con, members, work, cfg, tmp / "groups.parquet", batch_rows, cfg.shard_rows)
+                members.unlink()
+                counts = grouped["counts"]
+                if not counts["groups"]:
+                    raise InputError(f"{tagsets_path}: no tagset has a relevant tag; nothing to pair")
+                values = _value_counts(con, work / "relevant_tags.parquet", cfg.max_values_per_key)
+            index = grouped["index"]
+            report = {"tagsets": n_tagsets, "dropped_no_relevant_tags": dropped, "groups": counts["groups"],
+                      "multi_member_groups": counts["multi_member_groups"]}
+            shards, bounds = {}, {}
+            schema = _pairs_schema(cfg)
+            for split in SPLITS:
+                donors, tags, names = (grouped[part][split] for part in ("donors", "tags", "names"))
+                state = SplitState(_Donors(donors.items()),
+                                   {k: _WeightedChoice(c) for k, c in values[split].items()}, tags.items(),
+                                   names.items())
+                bounds[split] = {"donors": {"kept": len(state.donors), "seen": donors.seen},
+                                 "relevant_tags": {"kept": len(state.relevant_tags), "seen": tags.seen},
+                                 "values": {"kept": sum(len(c) for c in values[split].values())}}
+                if cfg.swap_names:
+                    bounds[split]["names"] = {"kept": len(state.names), "seen": names.seen}
+                del values[split]
+                out = _Shards(tmp, split, schema, cfg.shard_rows)
+                if counts[f"{split}_groups"]:
+                    sampler = PairSampler([], matcher, cfg, index, _OtherSplit(index, split), generator,
+                                          split=split, state=state)
+                    cols = sampler.new_columns()
+                    for g in _iter_groups(work / f"{split}.members.parquet", split, batch_rows):
+                        sampler.sample_group(g, cols)
+                        if len(cols["group_id"]) >= batch_rows:
+                            out.add(cols)
+                            cols = sampler.new_columns()
+                    out.add(cols)
+                    del sampler, state
+                if split == "train" and out.rows == 0:
+                    raise InputError("no training pairs: every group fell in the validation split; lower val_fraction")
+                shards[split] = out.close()
+                report[f"{split}_groups"] = counts[f"{split}_groups"]
+                report[f"{split}_pairs"] = out.rows
+            meta = {"source": str(tagsets_path), "config": asdict(cfg), "irrelevant_patterns": len(matcher),
+                    "shards": shards, "kept_of_seen": bounds, **report}
+            (tmp / "meta.json").write_text(json.dumps(meta, indent=2, sort_keys=True) + "\n")
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
     report["output"] = str(out_dir)
     return report
 
 
+def read_pairs(pairs_dir: str | Path, split: str = "train", columns: list[str] | None = None):
+    """A split's shards as one ``pyarrow.Table`` (in shard order)."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    return pa.concat_tables([pq.read_table(f, columns=columns) for f in pair_files(pairs_dir, split)])
+
+
 def load_pairs(pairs_dir: str | Path, split: str = "train"):
-    """The pair dataset split as a Hugging Face ``datasets.Dataset``."""
+    """The pair dataset split (all its shards, in order) as one Hugging Face ``datasets.Dataset``."""
     from datasets import Dataset
 
-    path = Path(pairs_dir) / f"{split}.parquet"
-    if not path.is_file():
-        raise InputError(f"{pairs_dir}: no {split}.parquet; run 'tagbert pairs' first")
-    return Dataset.from_parquet(str(path))
+    files = pair_files(pairs_dir, split)
+    return Dataset.from_parquet([str(f) for f in files] if len(files) > 1 else str(files[0]))

@@ -7,7 +7,8 @@ the model card read and write there.
     relevance.txt         the irrelevant-key patterns the run was prepared with (``!`` = kept)
     tagsets.parquet       the corpus (tagbert.corpus)
     tokenizer/            the WordPiece tokenizer (tagbert.tokenizer)
-    pairs/                train/validation pairs and groups.parquet (tagbert.pairs)
+    pairs/                the train/validation pair shards (train-00000.parquet, ...), groups.parquet
+                          and meta.json (tagbert.pairs)
     pretrain_config.yaml  the config training ran with
     train_log.jsonl       trainer.state.log_history: every logged training and validation metric
     loss.png              both loss curves against ln(batch)
@@ -27,6 +28,24 @@ from pathlib import Path
 from .errors import InputError
 
 RELEVANCE_FILE = "relevance.txt"
+
+
+def shard_name(split: str, index: int) -> str:
+    """The file of a pair split's ``index``-th shard: ``train-00000.parquet``, ..."""
+    return f"{split}-{index:05d}.parquet"
+
+
+def pair_files(pairs_dir: str | Path, split: str = "train", *, required: bool = True) -> list[Path]:
+    """A pair split's shards in order (``train-00000.parquet``, ...; a folder written before
+    shards existed has one ``train.parquet``). None there is an InputError, or ``[]`` when not
+    ``required``."""
+    folder = Path(pairs_dir)
+    files = sorted(folder.glob(f"{split}-{'[0-9]' * 5}.parquet"))
+    if not files and (folder / f"{split}.parquet").is_file():
+        files = [folder / f"{split}.parquet"]
+    if not files and required:
+        raise InputError(f"{pairs_dir}: no {split} pairs ({split}-*.parquet); run 'tagbert pairs' first")
+    return files
 
 
 @dataclass(frozen=True)
@@ -61,9 +80,9 @@ class RunFolder:
     def groups(self) -> Path:
         return self.pairs / "groups.parquet"
 
-    def split(self, name: str) -> Path:
-        """A pair split's file: ``train`` or ``validation``."""
-        return self.pairs / f"{name}.parquet"
+    def split_files(self, name: str) -> list[Path]:
+        """A pair split's shards (``train`` or ``validation``), in order: :func:`pair_files`."""
+        return pair_files(self.pairs, name)
 
     def paths(self) -> list[Path]:
         """Every path of the layout (the security tests check none leaves ``root``)."""
@@ -92,10 +111,13 @@ class RunFolder:
         return KeyMatcher.default()
 
     def require_prepared(self) -> None:
-        """InputError unless the tokenizer and the training pairs are there (what training reads)."""
-        for folder, need in ((self.tokenizer, "tokenizer.json"), (self.pairs, "train.parquet")):
+        """InputError unless the tokenizer and the training pairs (their shards) are there (what
+        training reads)."""
+        for folder, need, present in (
+                (self.tokenizer, "tokenizer.json", lambda: (self.tokenizer / "tokenizer.json").is_file()),
+                (self.pairs, "train-*.parquet", lambda: bool(pair_files(self.pairs, "train", required=False)))):
             if not folder.exists():
                 raise InputError(f"{folder} not found: run 'tagbert prepare --config CONFIG' first "
                                  f"(or ./scripts/quickstart.sh)")
-            if not (folder / need).is_file():
+            if not present():
                 raise InputError(f"{folder}: no {need} in it; run 'tagbert prepare --config CONFIG' first")

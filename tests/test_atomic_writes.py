@@ -160,8 +160,8 @@ class Tagsets(Writer):
 
 
 class Pairs(Writer):
-    name, dest, missing = "pairs.build_pairs", "pairs", "no train.parquet"
-    at = 2  # train.parquet complete, validation.parquet cut in half
+    name, dest, missing = "pairs.build_pairs", "pairs", "no train pairs"
+    at = 2  # the train shard complete, the validation shard cut in half
 
     def write(self, dest, version):
         from tagbert.config import PairsConfig
@@ -572,7 +572,7 @@ build_pairs({str(small_tagsets[1])!r}, {str(dest)!r})
     assert not dest.exists()
     assert sorted(n.rsplit(".", 1)[-1] for n in left) == ["old", "tmp"]
     assert all(n.startswith(f".pairs.{pid}.") for n in left)
-    with pytest.raises(InputError, match="no train.parquet"):
+    with pytest.raises(InputError, match="no train pairs"):
         load_pairs(dest)
     build_pairs(small_tagsets[1], dest)
     assert hidden(tmp_path) == [] and len(load_pairs(dest)) > 0

@@ -277,7 +277,7 @@ def _pretrain(b: Bad, extra: list[str]) -> list[str]:
 
 def _prepared(b: Bad) -> None:
     """Stand-ins for what 'tagbert prepare' leaves in the run folder (enough to pass the first checks)."""
-    for part in ("tokenizer/tokenizer.json", "pairs/train.parquet"):
+    for part in ("tokenizer/tokenizer.json", "pairs/train-00000.parquet"):
         (b.root / "run" / part).parent.mkdir(parents=True, exist_ok=True)
         (b.root / "run" / part).write_text("{}")
 
@@ -434,9 +434,9 @@ CASES: list[Case] = [
     Case("pretrain/tokenizer-folder-empty", lambda b: (_prepared(b), (b.root / "run/tokenizer/tokenizer.json").unlink(),
                                                        b._mark(b.root / "run/tokenizer"), _pretrain(b, []))[-1],
          "{bad}: no tokenizer.json", prog="pretrain"),
-    Case("pretrain/pairs-folder-empty", lambda b: (_prepared(b), (b.root / "run/pairs/train.parquet").unlink(),
+    Case("pretrain/pairs-folder-empty", lambda b: (_prepared(b), (b.root / "run/pairs/train-00000.parquet").unlink(),
                                                    b._mark(b.root / "run/pairs"), _pretrain(b, []))[-1],
-         "{bad}: no train.parquet", prog="pretrain"),
+         "{bad}: no train-*.parquet", prog="pretrain"),
 ]
 
 _ids = [c.id for c in CASES]

@@ -13,6 +13,9 @@ CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 @pytest.mark.parametrize("cls, kwargs, message", [
     (TokenizerConfig, {"whole_tags": "some"}, "tokenizer.whole_tags: must be one of 'none', 'numbers', 'all'"),
     (PairsConfig, {"numeric_neighbours": 1.5}, r"pairs.numeric_neighbours: must be in \[0, 1\], got 1.5"),
+    (PairsConfig, {"shard_rows": 0}, "pairs.shard_rows: must be at least 1, got 0"),
+    (PairsConfig, {"max_names": 0}, "pairs.max_names: must be at least 1, got 0"),
+    (TokenizerConfig, {"max_texts": 0}, "tokenizer.max_texts: must be at least 1, got 0"),
     (DataConfig, {"heldout_families": ["atlantis"]}, "data.heldout_families: unknown family 'atlantis'"),
     (ModelConfig, {"hidden_size": 144, "num_heads": 5}, "model.num_heads: must divide model.hidden_size=144"),
     (TrainConfig, {"mixed_precision": "fp8"}, "train.mixed_precision: must be one of 'no', 'fp16', 'bf16'"),

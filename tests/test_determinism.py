@@ -42,7 +42,7 @@ def test_prepare_twice_in_separate_processes_gives_identical_files(tmp_path):
     files = _files(a)
     assert files == _files(b)
     assert {"tagsets.parquet", "tokenizer/tokenizer.json", "tokenizer/tagbert_tokenizer.json",
-            "pairs/train.parquet", "pairs/validation.parquet"} <= set(files)
+            "pairs/train-00000.parquet", "pairs/validation-00000.parquet", "pairs/groups.parquet"} <= set(files)
     differing = []
     for rel in files:
         da, db = (a / rel).read_bytes(), (b / rel).read_bytes()

@@ -103,7 +103,9 @@ def test_tagbert_pairs_with_the_run_config_builds_the_same_pairs_as_prepare(worl
     out = tmp_path / "pairs"
     assert main(["pairs", str(world_run / "tagsets.parquet"), "-o", str(out),
                  "--config", str(world_run / "prepare_config.yaml")]) == 0
-    for name in ("train.parquet", "validation.parquet", "groups.parquet"):
+    files = sorted(p.name for p in out.glob("*.parquet"))  # the shards and groups.parquet
+    assert files == sorted(p.name for p in (world_run / "pairs").glob("*.parquet"))
+    for name in files:
         assert (out / name).read_bytes() == (world_run / "pairs" / name).read_bytes(), name
 
 

@@ -5,7 +5,7 @@ import pytest
 
 from tagbert.config import PairsConfig
 from tagbert.errors import ConfigError, InputError
-from tagbert.pairs import build_pairs, group_tagsets, load_pairs
+from tagbert.pairs import build_pairs, group_tagsets, load_pairs, pair_files, read_pairs
 from tagbert.relevance import KeyMatcher
 from tagbert.tags import Tagset, parse
 
@@ -44,12 +44,12 @@ def test_every_pair_shares_its_relevant_subset(pairs_dir):
     groups = pq.read_table(pairs_dir / "groups.parquet").to_pylist()
     relevant = {g["group_id"]: parse(g["relevant"]) for g in groups}
     for split in ("train", "validation"):
-        for row in pq.read_table(pairs_dir / f"{split}.parquet").to_pylist():
+        for row in read_pairs(pairs_dir, split).to_pylist():
             assert rel(row["anchor"]) == rel(row["positive"]) == relevant[row["group_id"]]
 
 
 def test_positives_mostly_differ_and_orders_are_shuffled(pairs_dir):
-    rows = pq.read_table(pairs_dir / "train.parquet").to_pylist()
+    rows = read_pairs(pairs_dir, "train").to_pylist()
     differ = sum(parse(r["anchor"]) != parse(r["positive"]) for r in rows) / len(rows)
     assert differ > 0.95
     multi = [r for r in rows if len(parse(r["anchor"])) >= 3]
@@ -58,8 +58,8 @@ def test_positives_mostly_differ_and_orders_are_shuffled(pairs_dir):
 
 
 def test_split_is_by_group(pairs_dir):
-    train = set(pq.read_table(pairs_dir / "train.parquet")["group_id"].to_pylist())
-    val = set(pq.read_table(pairs_dir / "validation.parquet")["group_id"].to_pylist())
+    train = set(read_pairs(pairs_dir, "train")["group_id"].to_pylist())
+    val = set(read_pairs(pairs_dir, "validation")["group_id"].to_pylist())
     assert train and val and not (train & val)
     groups = pq.read_table(pairs_dir / "groups.parquet").to_pylist()
     share = sum(g["split"] == "validation" for g in groups) / len(groups)
@@ -71,7 +71,7 @@ def test_split_is_by_group(pairs_dir):
 def test_hard_negatives_are_one_meaningful_edit(pairs_dir):
     groups = pq.read_table(pairs_dir / "groups.parquet").to_pylist()
     by_rel = {parse(g["relevant"]).canonical: g["group_id"] for g in groups}
-    rows = pq.read_table(pairs_dir / "train.parquet").to_pylist()
+    rows = read_pairs(pairs_dir, "train").to_pylist()
     assert rows
     for r in rows:
         a, n = parse(r["anchor"]), parse(r["negative"])
@@ -87,11 +87,12 @@ def test_hard_negatives_are_one_meaningful_edit(pairs_dir):
 def test_same_seed_byte_identical(tagsets, pairs_dir, tmp_path):
     again = tmp_path / "again"
     build_pairs(tagsets, again, PairsConfig(pairs_per_group=4, hard_negatives=True))
-    for name in ("train.parquet", "validation.parquet", "groups.parquet", "meta.json"):
+    assert sorted(p.name for p in again.iterdir()) == sorted(p.name for p in pairs_dir.iterdir())
+    for name in ("train-00000.parquet", "validation-00000.parquet", "groups.parquet", "meta.json"):
         assert (again / name).read_bytes() == (pairs_dir / name).read_bytes(), name
     other = tmp_path / "other"
     build_pairs(tagsets, other, PairsConfig(pairs_per_group=4, hard_negatives=True, seed=1))
-    assert (other / "train.parquet").read_bytes() != (pairs_dir / "train.parquet").read_bytes()
+    assert (other / "train-00000.parquet").read_bytes() != (pairs_dir / "train-00000.parquet").read_bytes()
 
 
 def test_meta_counts_and_datasets_loading(pairs_dir):
@@ -101,6 +102,7 @@ def test_meta_counts_and_datasets_loading(pairs_dir):
     assert len(ds) == meta["train_pairs"]
     assert meta["train_groups"] + meta["validation_groups"] == meta["groups"]
     assert meta["train_pairs"] <= 4 * meta["train_groups"]
+    assert meta["shards"] == {s: [f.name for f in pair_files(pairs_dir, s)] for s in ("train", "validation")}
 
 
 def test_irrelevant_variation_changes_only_irrelevant_tags(tagsets):

@@ -38,10 +38,10 @@ def load_run(run_dir: str | Path, matcher: KeyMatcher | None = None) -> RunData:
     run = RunFolder.at(run_dir)
     if not run.root.is_dir():
         raise InputError(f"run folder not found: {run.root}")
-    validation = run.split("validation")
-    for need in (run.tagsets, run.groups, validation):
+    for need in (run.tagsets, run.groups):
         if not need.is_file():
             raise InputError(f"{run.root}: no {need.relative_to(run.root).as_posix()}; run 'tagbert prepare' first")
+    validation = run.split_files("validation")  # its shards; none is an InputError naming the folder
     matcher = matcher or run.matcher()
     rows = list(zip(iter_tagsets(read_tagsets(run.tagsets)), read_sources(run.tagsets)))
     rows = [(ts, src) for (ts, _), src in rows if len(ts)]
@@ -52,7 +52,7 @@ def load_run(run_dir: str | Path, matcher: KeyMatcher | None = None) -> RunData:
         rel = matcher.relevant_subset(ts)
         if len(rel) and serialize(rel, sort=True) in val:
             held.append((ts, src))
-    pairs = _read_pairs_table(validation, ["anchor", "positive", "group_id"])
+    pairs = [row for f in validation for row in _read_pairs_table(f, ["anchor", "positive", "group_id"])]
     return RunData([ts for ts, _ in rows], [ts for ts, _ in held], pairs,
                    [src for _, src in rows], [src for _, src in held])
 

@@ -58,9 +58,9 @@ def heldout_triplet_evaluator(pairs_dir: str | Path, *, max_rows: int = 2000, se
                               name: str = "heldout_triplets", batch_size: int = 256) -> HeldoutTripletEvaluator | None:
     """The evaluator of up to ``max_rows`` validation rows of ``pairs_dir`` (drawn by ``seed``);
     None when the pairs have no negatives."""
-    import pyarrow.parquet as pq
+    from ..pairs import read_pairs
 
-    table = pq.read_table(Path(pairs_dir) / "validation.parquet")
+    table = read_pairs(pairs_dir, "validation")
     if "negative" not in table.column_names or table.num_rows == 0:
         return None
     rng = np.random.default_rng(seed)
