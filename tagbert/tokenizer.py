@@ -75,19 +75,95 @@ def build_tokenizer_model(whole_tags: str = "none"):
 
 
 def unique_tagsets_with_sources(tagsets_path: str | Path) -> tuple[list, list[str]]:
-    """The non-empty unique tagsets of an extract or corpus, and the source of each."""
-    from .corpus import read_sources
-    from .extract import iter_tagsets, read_tagsets
-
-    rows = [(ts, src) for (ts, _), src in zip(iter_tagsets(read_tagsets(tagsets_path)), read_sources(tagsets_path))
-            if len(ts)]
+    """The non-empty unique tagsets of an extract or corpus, and the source of each (in memory;
+    :func:`train_tokenizer` streams instead)."""
+    rows = [(ts, src) for _, ts, src in _iter_rows(tagsets_path)]
     return [ts for ts, _ in rows], [src for _, src in rows]
 
 
+def _iter_rows(tagsets_path: str | Path, wanted=None, *, batch_rows: int = 1 << 15):
+    """(row number, tagset, source) of every non-empty tagset of an extract or corpus, streamed
+    in batches; with ``wanted`` (a function of the row number), only the rows it accepts are
+    parsed. A plain extract (no ``source`` column) is one real source named after its inputs."""
+    from .corpus import SOURCE_COLUMN
+    from .extract import input_names, iter_tagset_batches, open_tagsets
+    from .tags import Tagset
+
+    pf = open_tagsets(tagsets_path)
+    names = input_names(pf.schema_arrow.empty_table())
+    default_source = "real:" + ("+".join(names) if names else Path(tagsets_path).name)
+    row = 0
+    for table in iter_tagset_batches(tagsets_path, batch_rows=batch_rows, extra=(SOURCE_COLUMN,)):
+        n = table.num_rows
+        take = range(n) if wanted is None else [i for i in range(n) if wanted(row + i)]
+        if take:
+            part = table if wanted is None else table.take(list(take))
+            keys, values = part.column("keys").to_pylist(), part.column("values").to_pylist()
+            sources = (part.column(SOURCE_COLUMN).to_pylist() if SOURCE_COLUMN in part.column_names
+                       else [default_source] * len(take))
+            for i, k, v, src in zip(take, keys, values, sources):
+                ts = Tagset.from_osm(k, v)
+                if len(ts):
+                    yield row + i, ts, src
+        row += n
+
+
+# what pass 1 of train_tokenizer learns about each row
+_EMPTY, _HELDOUT, _TRAIN, _UNSAMPLED = 0, 1, 2, 3
+
+
+def _sample_hash(text: str, seed: int) -> int:
+    """A 64-bit hash of a canonical text for the tokenizer's training sample (salted apart from
+    the held-out split's hash, so the sample is not the held-out share's neighbour)."""
+    import hashlib
+
+    return int.from_bytes(hashlib.blake2b(f"{seed}:tokenizer-sample:{text}".encode(), digest_size=8).digest(), "big")
+
+
+def _plan(tagsets_path, cfg: TokenizerConfig, batch_rows: int):
+    """Pass 1 of :func:`train_tokenizer`: for every row (a byte each) whether it is empty,
+    held out, in the training sample or a training tagset left out of it; the number of training
+    and held-out tagsets, the sample's size and the held-out tagsets' sources."""
+    from array import array
+
+    kinds = bytearray()
+    hashes = array("Q")  # of the training rows, in row order
+    n_train = n_heldout = 0
+    held_sources: set[str] = set()
+    for row, ts, src in _iter_rows(tagsets_path, batch_rows=batch_rows):
+        kinds.extend(b"\0" * (row + 1 - len(kinds)))
+        text = serialize(ts, sort=True)  # the split hashes the canonical text
+        if in_share(text, cfg.heldout_fraction, cfg.seed):
+            kinds[row] = _HELDOUT
+            n_heldout += 1
+            held_sources.add(src)
+        else:
+            kinds[row] = _TRAIN
+            n_train += 1
+            hashes.append(_sample_hash(text, cfg.seed))
+    used = n_train
+    if n_train > cfg.max_texts:  # keep the max_texts smallest hashes
+        import numpy as np
+
+        h = np.frombuffer(hashes, dtype=np.uint64)
+        threshold = np.partition(h, cfg.max_texts - 1)[cfg.max_texts - 1]
+        keep = iter((h <= threshold).tolist())
+        for row, kind in enumerate(kinds):
+            if kind == _TRAIN and not next(keep):
+                kinds[row] = _UNSAMPLED
+        used = int((h <= threshold).sum())
+    return kinds, n_train, n_heldout, used, held_sources
+
+
 def train_tokenizer(tagsets_path: str | Path, out_dir: str | Path, cfg: TokenizerConfig | None = None,
-                    *, progress: bool = False) -> dict:
+                    *, progress: bool = False, batch_rows: int = 1 << 15) -> dict:
     """Train on the unique tagsets (minus a held-out share), save an AutoTokenizer-loadable
     folder, and return a report with the held-out [UNK] rate and mean tokens per tagset.
+
+    At most ``tokenizer.max_texts`` training tagsets are used: above it, those with the smallest
+    hash of their canonical text (so the sample does not depend on the input's order). The corpus
+    is streamed in batches three times (split and sample, word counts, held-out measurement),
+    so memory grows with the sample's distinct words, not with the corpus.
 
     Deterministic: the same tagsets and config give a byte-identical folder in any process
     (see :func:`train_wordpiece` for the tie-break)."""
@@ -95,25 +171,17 @@ def train_tokenizer(tagsets_path: str | Path, out_dir: str | Path, cfg: Tokenize
     from transformers import PreTrainedTokenizerFast
 
     cfg = cfg or TokenizerConfig()  # checked when built (config.MIN_VOCAB_SIZE and the rest)
-    tagsets, sources = unique_tagsets_with_sources(tagsets_path)
-    if not tagsets:
+    kinds, n_train, n_heldout, used, held_sources = _plan(tagsets_path, cfg, batch_rows)
+    if not n_train and not n_heldout:
         raise InputError(f"{tagsets_path}: no tagsets to train a tokenizer on")
-    train, heldout = [], []  # (tagset, canonical text); the split hashes the canonical text
-    heldout_sources = []
-    for ts, src in zip(tagsets, sources):
-        text = serialize(ts, sort=True)
-        if in_share(text, cfg.heldout_fraction, cfg.seed):
-            heldout.append((ts, text))
-            heldout_sources.append(src)
-        else:
-            train.append((ts, text))
-    if not train:
+    if not n_train:
         raise InputError(f"{tagsets_path}: every tagset fell in the held-out share; lower heldout_fraction")
-    # shuffled order in training text too, so sub-word statistics do not depend on key order
-    rng = random.Random(cfg.seed)
-    train_text = [serialize(ts, rng=rng) for ts, _ in train]
-    heldout = [text for _, text in heldout]
 
+    # pass 2: word counts of the sample, each text in a shuffled tag order (so sub-word statistics
+    # do not depend on key order), one RNG stream in row order
+    rng = random.Random(cfg.seed)
+    train_text = (serialize(ts, rng=rng) for _, ts, _ in _iter_rows(
+        tagsets_path, lambda r: kinds[r] == _TRAIN if r < len(kinds) else False, batch_rows=batch_rows))
     tok = build_tokenizer_model(cfg.whole_tags)
     vocab = train_wordpiece(word_counts(tok, train_text), vocab_size=cfg.vocab_size,
                             min_frequency=cfg.min_frequency, special_tokens=SPECIAL_TOKENS,
@@ -129,16 +197,36 @@ def train_tokenizer(tagsets_path: str | Path, out_dir: str | Path, cfg: Tokenize
         tokenizer_object=tok, unk_token="[UNK]", pad_token="[PAD]", cls_token="[CLS]",
         sep_token="[SEP]", mask_token="[MASK]", model_max_length=512,
     )
-    report = {"vocab_size": tok.get_vocab_size(), "train_tagsets": len(train),
-              "heldout_tagsets": len(heldout), **measure(fast, heldout or [text for _, text in train])}
-    report["measured_on"] = "heldout" if heldout else "train (no held-out tagsets)"
-    if len(set(heldout_sources)) > 1:  # a corpus of several sources: each measured on its own
-        by_source: dict[str, list[str]] = {}
-        for text, src in zip(heldout, heldout_sources):
-            by_source.setdefault(src, []).append(text)
-        report["per_source"] = {src: {k: v for k, v in measure(fast, texts).items()
+    # pass 3: the held-out tagsets (every training one when none is held out), in batches
+    measured = {_HELDOUT} if n_heldout else {_TRAIN, _UNSAMPLED}
+    total, by_source = _Measure(fast), {}
+    batch: list[tuple[str, str]] = []
+
+    def flush():
+        texts = [t for t, _ in batch]
+        enc = fast(texts, add_special_tokens=True, verbose=False)["input_ids"]
+        total.add(enc)
+        if len(held_sources) > 1:
+            for src in sorted({s for _, s in batch}):
+                by_source.setdefault(src, _Measure(fast)).add([e for e, (_, s) in zip(enc, batch) if s == src])
+        batch.clear()
+
+    for _, ts, src in _iter_rows(tagsets_path, lambda r: r < len(kinds) and kinds[r] in measured,
+                                 batch_rows=batch_rows):
+        batch.append((serialize(ts, sort=True), src))
+        if len(batch) >= 4096:
+            flush()
+    if batch:
+        flush()
+    report = {"vocab_size": tok.get_vocab_size(), "train_tagsets": used,
+              "heldout_tagsets": n_heldout, **total.result()}
+    report["measured_on"] = "heldout" if n_heldout else "train (no held-out tagsets)"
+    if used < n_train:
+        report["train_tagsets_sampled_from"] = n_train
+    if len(held_sources) > 1:  # a corpus of several sources: each measured on its own
+        report["per_source"] = {src: {k: v for k, v in m.result().items()
                                       if k in ("unk_rate", "mean_tokens_per_tagset", "p95_tokens")}
-                                for src, texts in sorted(by_source.items())}
+                                for src, m in sorted(by_source.items())}
     with atomic_path(out_dir, is_dir=True) as tmp:
         fast.save_pretrained(str(tmp))
         (tmp / "tagbert_tokenizer.json").write_text(json.dumps({"config": cfg.__dict__, "report": report}, indent=2))
@@ -288,22 +376,40 @@ def train_wordpiece(counts: Mapping[str, int], vocab_size: int, *, min_frequency
     return vocab
 
 
+class _Measure:
+    """:func:`measure` over batches of token ids: lengths are kept (4 bytes a tagset), the ids
+    are not."""
+
+    def __init__(self, tokenizer):
+        from array import array
+
+        self.unk, self.lengths, self.unks, self.with_unk = tokenizer.unk_token_id, array("I"), 0, 0
+
+    def add(self, enc: list[list[int]]) -> None:
+        unk = self.unk
+        self.lengths.extend(len(ids) for ids in enc)
+        self.unks += sum(ids.count(unk) for ids in enc)
+        self.with_unk += sum(1 for ids in enc if unk in ids)
+
+    def result(self) -> dict:
+        lengths = self.lengths
+        content = sum(lengths) - 2 * len(lengths)
+        lengths_sorted = sorted(lengths)
+        pct = lambda q: lengths_sorted[min(len(lengths_sorted) - 1, int(q * len(lengths_sorted)))]
+        return {
+            "unk_rate": self.unks / max(content, 1),
+            "tagsets_with_unk": self.with_unk / max(len(lengths), 1),
+            "mean_tokens_per_tagset": sum(lengths) / max(len(lengths), 1),
+            "p50_tokens": pct(0.5), "p95_tokens": pct(0.95), "p99_tokens": pct(0.99), "max_tokens": lengths_sorted[-1],
+        }
+
+
 def measure(tokenizer, texts: list[str]) -> dict:
     """[UNK] rate (share of non-special tokens that are [UNK]) and tokens per tagset (with
     [CLS]/[SEP]), so sequence-length settings can be chosen from data."""
-    enc = tokenizer(texts, add_special_tokens=True, verbose=False)["input_ids"]
-    unk = tokenizer.unk_token_id
-    lengths = [len(ids) for ids in enc]
-    content = sum(n - 2 for n in lengths)
-    unks = sum(ids.count(unk) for ids in enc)
-    lengths_sorted = sorted(lengths)
-    pct = lambda q: lengths_sorted[min(len(lengths_sorted) - 1, int(q * len(lengths_sorted)))]
-    return {
-        "unk_rate": unks / max(content, 1),
-        "tagsets_with_unk": sum(1 for ids in enc if unk in ids) / max(len(enc), 1),
-        "mean_tokens_per_tagset": sum(lengths) / max(len(lengths), 1),
-        "p50_tokens": pct(0.5), "p95_tokens": pct(0.95), "p99_tokens": pct(0.99), "max_tokens": lengths_sorted[-1],
-    }
+    m = _Measure(tokenizer)
+    m.add(tokenizer(texts, add_special_tokens=True, verbose=False)["input_ids"])
+    return m.result()
 
 
 def load_tokenizer(path: str | Path):

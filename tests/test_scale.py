@@ -19,7 +19,7 @@ import json
 import pyarrow.parquet as pq
 import pytest
 
-from tagbert.config import PairsConfig, load_config
+from tagbert.config import PairsConfig, TokenizerConfig, load_config
 from tagbert.pairs import NO_GROUP, GroupIndex, build_pairs, load_pairs, pair_files, read_pairs
 from tagbert.relevance import KeyMatcher
 from tagbert.tags import parse
@@ -168,3 +168,35 @@ def test_group_index_finds_groups_and_nothing_else():
     index = GroupIndex([_canonical_hash(c) for c in rel], [0, 1, 0])
     assert [index.get(c) for c in rel] == [0, 1, 2]
     assert index.get(parse("highway=secondary").canonical) == NO_GROUP and index.get(()) == NO_GROUP
+
+
+# -- tokenizer --------------------------------------------------------------------------------------
+@pytest.mark.parametrize("name", ["default", "base"])
+def test_tokenizer_unchanged_below_the_cap(tagsets, tmp_path, name):
+    from tagbert.tokenizer import train_tokenizer
+
+    cfg = TokenizerConfig() if name == "default" else load_config("configs/base.yaml").tokenizer
+    report = train_tokenizer(tagsets, tmp_path / "tok", cfg, batch_rows=1000)
+    assert _sha(tmp_path / "tok" / "tokenizer.json") == GOLDEN_TOKENIZER[name]
+    assert "train_tagsets_sampled_from" not in report
+
+
+def test_tokenizer_sample_is_bounded_deterministic_and_order_free(tagsets, shuffled, tmp_path):
+    from tagbert.tokenizer import _TRAIN, _iter_rows, _plan, train_tokenizer
+
+    cfg = TokenizerConfig(vocab_size=1500, max_texts=1000)
+
+    def sample(path):
+        kinds = _plan(path, cfg, 700)[0]
+        return {ts.to_text(sort=True) for row, ts, _ in _iter_rows(path) if kinds[row] == _TRAIN}
+
+    chosen = sample(tagsets)
+    assert len(chosen) == 1000 and chosen == sample(shuffled)
+    a = train_tokenizer(tagsets, tmp_path / "a", cfg)
+    train_tokenizer(tagsets, tmp_path / "b", cfg, batch_rows=999)
+    assert a["train_tagsets"] == 1000 < a["train_tagsets_sampled_from"]
+    for f in ("tokenizer.json", "tagbert_tokenizer.json"):
+        assert (tmp_path / "a" / f).read_bytes() == (tmp_path / "b" / f).read_bytes()
+    full = train_tokenizer(tagsets, tmp_path / "full", TokenizerConfig(vocab_size=1500))
+    assert full["train_tagsets"] > 5 * a["train_tagsets"]
+    assert (tmp_path / "full" / "tokenizer.json").read_bytes() != (tmp_path / "a" / "tokenizer.json").read_bytes()
