@@ -78,7 +78,8 @@ def cmd_pairs(args) -> int:
                          "pairs.seed": args.seed, "pairs.hard_negatives": True if args.hard_negatives else None})
     check_output_folder(args.output)
     matcher = KeyMatcher.from_config(cfg.relevance)
-    report = build_pairs(args.tagsets, args.output, cfg.pairs, matcher, generator=pairs_generator(cfg, matcher))
+    report = build_pairs(args.tagsets, args.output, cfg.pairs, matcher, generator=pairs_generator(cfg, matcher),
+                         memory_limit=args.memory_limit, temp_directory=args.temp_dir)
     print(json.dumps(report, indent=2))
     return 0
 
@@ -247,6 +248,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--val-fraction", type=float, default=None)
     p.add_argument("--seed", type=int, default=None)
     p.add_argument("--hard-negatives", action="store_true", help="add one-edit hard negatives")
+    p.add_argument("--memory-limit", default=None, help="DuckDB memory limit of the grouping, e.g. 1GB (the default)")
+    p.add_argument("--temp-dir", default=None, help="where DuckDB spills and the intermediate files go "
+                                                     "(default: a temporary folder)")
     _add_config_args(p)
     p.set_defaults(func=cmd_pairs)
 
