@@ -28,7 +28,6 @@ the bundled size gets.
 from __future__ import annotations
 
 import hashlib
-import heapq
 import json
 import random
 import re
@@ -337,24 +336,42 @@ class _BottomK:
     """At most ``cap`` items of a stream: every item, in stream order, while the stream has at
     most ``cap``; beyond that the ``cap`` items whose position has the smallest hash (fixed by
     ``salt``), still in stream order. The stream order here is the sorted order of the groups, so
-    the choice depends on the data and the seed only, never on the input's row order."""
+    the choice depends on the data and the seed only, never on the input's row order. Items are
+    kept in a list beside an array of their hashes; past 1.25 ``cap`` items the list is cut back
+    to the ``cap`` smallest hashes and later items above that bound are not kept."""
 
     def __init__(self, cap: int, salt: int):
-        self.cap, self.salt, self.seen, self.heap = cap, salt & _MASK64, 0, []
+        from array import array
+
+        self.cap, self.salt, self.seen = cap, salt & _MASK64, 0
+        self.items_, self.hashes, self.bound = [], array("Q"), _MASK64
 
     def add(self, item) -> None:
-        i = self.seen
+        h = _mix64(self.seen ^ self.salt)
         self.seen += 1
-        if self.cap <= 0:
+        if h > self.bound:
             return
-        h = _mix64(i ^ self.salt)
-        if len(self.heap) < self.cap:
-            heapq.heappush(self.heap, (-h, i, item))
-        elif h < -self.heap[0][0]:
-            heapq.heapreplace(self.heap, (-h, i, item))
+        self.items_.append(item)
+        self.hashes.append(h)
+        if len(self.items_) > self.cap + self.cap // 4:
+            self._cut()
+
+    def _cut(self) -> None:
+        from array import array
+
+        import numpy as np
+
+        h = np.frombuffer(self.hashes, dtype=np.uint64)
+        if len(h) <= self.cap:
+            return
+        self.bound = int(np.partition(h, self.cap - 1)[self.cap - 1])  # positions' hashes are distinct
+        keep = (h <= self.bound).tolist()
+        self.items_ = [it for it, k in zip(self.items_, keep) if k]
+        self.hashes = array("Q", h[h <= self.bound].tolist())
 
     def items(self) -> list:
-        return [item for _, _, item in sorted(self.heap, key=lambda e: e[1])]
+        self._cut()
+        return self.items_
 
 
 class _Donors(Sequence):
@@ -380,6 +397,13 @@ class _Donors(Sequence):
             return parse(text[1:]).pairs
         flat = text.split("\0")
         return tuple(zip(flat[::2], flat[1::2]))
+
+
+class _Tags(_Donors):
+    """Single tags kept as strings (see :class:`_Donors`), read back as (key, value)."""
+
+    def __getitem__(self, i):
+        return super().__getitem__(i)[0]
 
 
 class _Members(Sequence):
@@ -416,7 +440,8 @@ class GroupIndex:
     def __init__(self, hashes, splits):
         import numpy as np
 
-        h = np.asarray(hashes, dtype=np.uint64)
+        h = np.frombuffer(hashes, dtype=np.uint64) if isinstance(hashes, (bytes, memoryview)) or hasattr(hashes, "typecode") \
+            else np.asarray(hashes, dtype=np.uint64)
         self.order = np.argsort(h, kind="stable")
         self.sorted = h[self.order]
         if len(h) > 1 and bool((self.sorted[1:] == self.sorted[:-1]).any()):
@@ -586,6 +611,8 @@ def _group_members(con, members: Path, work: Path, cfg: PairsConfig, groups_path
     """Pass 2: DuckDB sorts the members by (relevant subset, tagset, row) out of core; the sorted
     stream is cut into groups (ids in that order), which are written to ``groups_path``, their
     members to one file per split, and the split state is collected (capped)."""
+    from array import array
+
     import pyarrow as pa
 
     from .extract_duckdb import _sql_string
@@ -603,7 +630,7 @@ def _group_members(con, members: Path, work: Path, cfg: PairsConfig, groups_path
     donors = {s: _BottomK(cfg.max_donors, salt ^ 1 ^ (i << 8)) for i, s in enumerate(SPLITS)}
     tags = {s: _BottomK(cfg.max_relevant_tags, salt ^ 2 ^ (i << 8)) for i, s in enumerate(SPLITS)}
     names = {s: _BottomK(cfg.max_names, salt ^ 3 ^ (i << 8)) for i, s in enumerate(SPLITS)}
-    hashes, split_codes = [], bytearray()
+    hashes, split_codes = array("Q"), bytearray()
     counts = {"groups": 0, "multi_member_groups": 0, **{f"{s}_groups": 0 for s in SPLITS}}
 
     query = f"""SELECT rel_keys, rel_values, keys, "values", donor, name, count FROM read_parquet({_sql_string(members)})
@@ -636,7 +663,7 @@ def _group_members(con, members: Path, work: Path, cfg: PairsConfig, groups_path
                 for col, val in zip(("group_id", "relevant", "split"), (gid, text, split)):
                     group_cols[col].append(val)
                 for kk, vv in zip(rkeys, rvals):
-                    tags[split].add((kk, vv))
+                    tags[split].add(_Donors.encode(((kk, vv),)))
                     tag_cols["split"].append(split)
                     tag_cols["k"].append(kk)
                     tag_cols["v"].append(vv)
@@ -744,7 +771,7 @@ def build_pairs(tagsets_path: str | Path, out_dir: str | Path, cfg: PairsConfig 
             for split in SPLITS:
                 donors, tags, names = (grouped[part][split] for part in ("donors", "tags", "names"))
                 state = SplitState(_Donors(donors.items()),
-                                   {k: _WeightedChoice(c) for k, c in values[split].items()}, tags.items(),
+                                   {k: _WeightedChoice(c) for k, c in values[split].items()}, _Tags(tags.items()),
                                    names.items())
                 bounds[split] = {"donors": {"kept": len(state.donors), "seen": donors.seen},
                                  "relevant_tags": {"kept": len(state.relevant_tags), "seen": tags.seen},

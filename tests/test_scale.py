@@ -200,3 +200,15 @@ def test_tokenizer_sample_is_bounded_deterministic_and_order_free(tagsets, shuff
     full = train_tokenizer(tagsets, tmp_path / "full", TokenizerConfig(vocab_size=1500))
     assert full["train_tagsets"] > 5 * a["train_tagsets"]
     assert (tmp_path / "full" / "tokenizer.json").read_bytes() != (tmp_path / "a" / "tokenizer.json").read_bytes()
+
+
+def test_bottom_k_keeps_every_item_up_to_the_cap_then_the_smallest_hashes_in_order():
+    from tagbert.pairs import _BottomK, _mix64
+
+    for cap, n in [(5, 3), (5, 5), (5, 6), (7, 1000), (1, 50)]:
+        kept = _BottomK(cap, 99)
+        for i in range(n):
+            kept.add(f"item{i}")
+        smallest = sorted(sorted(range(n), key=lambda i: _mix64(i ^ 99))[:cap])
+        assert kept.items() == [f"item{i}" for i in smallest]
+        assert kept.seen == n
