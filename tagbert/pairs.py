@@ -486,81 +486,82 @@ def _pairs_schema(cfg: PairsConfig):
     return schema
 
 
-class _Shards:
-    """Rows appended in order, written as ``{split}-00000.parquet``, ... of exactly
-    ``shard_rows`` rows each (the last one fewer; one empty shard when there are no rows), so the
-    shards depend only on the rows and ``shard_rows``, not on how the rows were appended."""
+class _Chunks:
+    """Rows appended as column lists in chunks of any size, handed on (:meth:`_emit`) in tables of
+    exactly ``chunk_rows`` rows (at :meth:`_close`, the rest), so what is written depends only on
+    the rows and ``chunk_rows``, not on how the rows were appended."""
 
-    def __init__(self, folder: Path, split: str, schema, shard_rows: int):
-        self.folder, self.split, self.schema, self.shard_rows = folder, split, schema, shard_rows
-        self.pending, self.pending_rows, self.rows, self.files = [], 0, 0, []
-
-    def add(self, cols: dict[str, list]) -> None:
+    def __init__(self, schema, chunk_rows: int):
         import pyarrow as pa
 
-        table = pa.table({n: pa.array(cols[n], t) for n, t in self.schema})
-        if table.num_rows:
-            self.pending.append(table)
-            self.pending_rows += table.num_rows
-            self.rows += table.num_rows
-        while self.pending_rows >= self.shard_rows:
-            self._write(self.shard_rows)
-
-    def _write(self, n: int) -> None:
-        import pyarrow as pa
-
-        if self.pending:
-            table = pa.concat_tables(self.pending)
-        else:
-            table = pa.table({name: pa.array([], t) for name, t in self.schema})
-        head, rest = table.slice(0, n), table.slice(n)
-        name = shard_name(self.split, len(self.files))
-        _write_parquet(head.combine_chunks(), self.folder / name)
-        self.files.append(name)
-        self.pending, self.pending_rows = ([rest] if rest.num_rows else []), rest.num_rows
-
-    def close(self) -> list[str]:
-        if self.pending_rows or not self.files:
-            self._write(self.pending_rows)
-        return self.files
-
-
-class _TableWriter:
-    """A Parquet file written by a ``ParquetWriter`` in row groups of ``rows_per_group`` rows
-    from column lists appended in chunks; a file of at most one row group is byte-identical to
-    ``pq.write_table`` of the whole table."""
-
-    def __init__(self, path: Path, schema, rows_per_group: int = 1 << 20):
-        import pyarrow as pa
-
-        self.path, self.rows_per_group = path, rows_per_group
         self.schema = pa.schema([pa.field(n, t) for n, t in schema])
-        self.pending, self.pending_rows, self.writer, self.rows = [], 0, None, 0
+        self.chunk_rows, self.pending, self.pending_rows, self.rows, self.chunks = chunk_rows, [], 0, 0, 0
 
     def add(self, cols: dict[str, list]) -> None:
         import pyarrow as pa
 
         table = pa.table({f.name: pa.array(cols[f.name], f.type) for f in self.schema}, schema=self.schema)
-        self.pending.append(table)
-        self.pending_rows += table.num_rows
-        self.rows += table.num_rows
-        while self.pending_rows >= self.rows_per_group:
-            self._flush(self.rows_per_group)
+        if table.num_rows:
+            self.pending.append(table)
+            self.pending_rows += table.num_rows
+            self.rows += table.num_rows
+        while self.pending_rows >= self.chunk_rows:
+            self._next(self.chunk_rows)
 
-    def _flush(self, n: int) -> None:
+    def _next(self, n: int) -> None:
         import pyarrow as pa
-        import pyarrow.parquet as pq
 
         table = pa.concat_tables(self.pending) if self.pending else self.schema.empty_table()
-        if self.writer is None:
-            self.writer = pq.ParquetWriter(self.path, self.schema, compression="zstd")
-        self.writer.write_table(table.slice(0, n).combine_chunks())
         rest = table.slice(n)
         self.pending, self.pending_rows = ([rest] if rest.num_rows else []), rest.num_rows
+        self._emit(table.slice(0, n).combine_chunks())
+        self.chunks += 1
+
+    def _close(self) -> None:
+        """Hand on the rest (an empty table when nothing was handed on yet)."""
+        if self.pending_rows or not self.chunks:
+            self._next(self.pending_rows)
+
+    def _emit(self, table) -> None:
+        raise NotImplementedError
+
+
+class _Shards(_Chunks):
+    """Rows appended in order, written as ``{split}-00000.parquet``, ... of exactly
+    ``shard_rows`` rows each (the last one fewer; one empty shard when there are no rows)."""
+
+    def __init__(self, folder: Path, split: str, schema, shard_rows: int):
+        super().__init__(schema, shard_rows)
+        self.folder, self.split, self.files = folder, split, []
+
+    def _emit(self, table) -> None:
+        name = shard_name(self.split, len(self.files))
+        _write_parquet(table, self.folder / name)
+        self.files.append(name)
+
+    def close(self) -> list[str]:
+        self._close()
+        return self.files
+
+
+class _TableWriter(_Chunks):
+    """A Parquet file written by a ``ParquetWriter`` in row groups of ``rows_per_group`` rows
+    from column lists appended in chunks; a file of at most one row group is byte-identical to
+    ``pq.write_table`` of the whole table."""
+
+    def __init__(self, path: Path, schema, rows_per_group: int = 1 << 20):
+        super().__init__(schema, rows_per_group)
+        self.path, self.writer = path, None
+
+    def _emit(self, table) -> None:
+        import pyarrow.parquet as pq
+
+        if self.writer is None:
+            self.writer = pq.ParquetWriter(self.path, self.schema, compression="zstd")
+        self.writer.write_table(table)
 
     def close(self) -> None:
-        if self.pending_rows or self.writer is None:
-            self._flush(self.pending_rows)
+        self._close()
         self.writer.close()
 
 
