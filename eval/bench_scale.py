@@ -3,13 +3,13 @@ of 0.1 M, 1 M and 10 M unique tagsets, each stage's wall time and peak memory.
 
 Not a test. For each size N it generates ``--parts`` part files (per-region extracts in the
 ``tagbert extract`` format that share some tagsets, as neighbouring regions do), then runs each
-stage in a fresh subprocess and reads that process's peak RSS (``getrusage``; DuckDB runs inside
+stage in a fresh subprocess and reads that process's peak RSS (``VmHWM``; DuckDB runs inside
 it, so its memory counts too):
 
 * merge: ``tagbert.extract.merge`` of the parts into one unique tagsets file (the planet path:
   DuckDB ``GROUP BY`` out of core under ``--memory-limit``); its row count is the size reported;
 * pairs: ``build_pairs`` (``PairsConfig(pairs_per_group=--pairs-per-group, hard_negatives=True)``;
-  the sampler writes a few thousand rows a second per core, so the default is 1 pair per group);
+  the sampler writes about a thousand rows a second on one core, so the default is 1 pair per group);
 * tokenizer: ``train_tokenizer`` (``TokenizerConfig()``: 8,000 tokens, at most
   ``tokenizer.max_texts`` = 1 M training tagsets).
 
@@ -68,7 +68,10 @@ else:
     r = train_tokenizer(args["tagsets"], args["out"], TokenizerConfig(**args["cfg"]))
     report = {k: r[k] for k in ("train_tagsets", "heldout_tagsets", "unk_rate") if k in r}
 seconds = time.perf_counter() - t0
-peak = max(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)
+try:  # this process's own high-water mark (Linux): ru_maxrss of an exec'd child starts at its parent's
+    peak = next(int(line.split()[1]) for line in open("/proc/self/status") if line.startswith("VmHWM:"))
+except OSError:
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
 print("RESULT " + json.dumps({"seconds": seconds, "peak_mb": peak / 1024, "report": report}))
 """
 
