@@ -701,6 +701,7 @@ _NAME_GROUPS = {"road": ("street",), "stop": ("street", "place"), "poi": ("poi",
 _COUNTRY_SIGNS = {"tiger:": "US", "gnis:": "US", "NHD:": "US", "canvec:": "CA", "geobase:": "CA",
                   "naptan:": "GB", "fhrs:": "GB", "LINZ:": "NZ", "linz:": "NZ", "yh:": "JP", "KSJ2:": "JP",
                   "mml:": "FI", "osak:": "DK", "building:ruian:": "CZ", "cladr:": "RU", "openGeoDB:": "DE"}
+_SIGN_PREFIXES = tuple(_COUNTRY_SIGNS)
 
 Word = tuple[str, str]  # (native text, Latin transcription)
 
@@ -932,9 +933,10 @@ def _country_hint(base: Mapping[str, str]) -> str | None:
     if country in _LOCALES:
         return country
     for key in base:
-        for prefix, c in _COUNTRY_SIGNS.items():
-            if key.startswith(prefix):
-                return c
+        if key.startswith(_SIGN_PREFIXES):  # one C-level test per key; the loop finds which
+            for prefix, c in _COUNTRY_SIGNS.items():
+                if key.startswith(prefix):
+                    return c
     return None
 
 
@@ -944,8 +946,9 @@ class _Ctx:
     identities (name, brand, street, city, US state ...), so that ``brand``, ``name`` and
     ``website`` agree, or ``tiger:name_base`` is the road's ``name``."""
 
-    def __init__(self, rng: random.Random, base: Mapping[str, str], country: str, branded: bool = False):
-        self.rng, self.base, self.kind = rng, base, _kind(base)
+    def __init__(self, rng: random.Random, base: Mapping[str, str], country: str, branded: bool = False,
+                 kind: str | None = None):
+        self.rng, self.base, self.kind = rng, base, kind or _kind(base)
         self.locale = _LOCALES[country]
         self.lang = _LANGS[rng.choice(self.locale.langs)]
         self.branded = branded  # a brand bundle is coming: the element is named after the brand
@@ -1623,6 +1626,24 @@ class IrrelevantTagGenerator:
         self.excluded = excluded
         self.families: tuple[str, ...] = tuple(f for f in FAMILIES if f not in excluded)
         self._excluded_keys = _Patterns.build(p for f in excluded for p in FAMILIES[f])
+        self._weights: dict[tuple[str, str | None], dict[str, float]] = {}
+
+    def _family_weights(self, kind: str, hint: str | None) -> dict[str, float]:
+        """Each family's weight for an element of ``kind`` in the country ``hint`` (read-only;
+        the few (kind, hint) pairs there are are computed once)."""
+        cached = self._weights.get((kind, hint))
+        if cached is not None:
+            return cached
+        affinity = _AFFINITY.get(kind)
+        weights = {}
+        for f in self.families:
+            w = _FAMILY_WEIGHT[f] * (affinity.get(f, _RARE) if affinity else 1.0)
+            countries = _family_countries(f)
+            if hint and countries:  # US-looking data gets US imports, but not only US data
+                w *= 3.0 if hint in countries else 0.3
+            weights[f] = w
+        self._weights[(kind, hint)] = weights
+        return weights
 
     def _keep(self, tags: Tags) -> Tags:
         out: dict[str, str] = {}
@@ -1660,14 +1681,7 @@ class IrrelevantTagGenerator:
             raise ValueError(f"max_families must be at least 1, got {max_families}")
         base = base or {}
         kind, hint = _kind(base), _country_hint(base)
-        affinity = _AFFINITY.get(kind)
-        weights = {}
-        for f in self.families:
-            w = _FAMILY_WEIGHT[f] * (affinity.get(f, _RARE) if affinity else 1.0)
-            countries = _family_countries(f)
-            if hint and countries:  # US-looking data gets US imports, but not only US data
-                w *= 3.0 if hint in countries else 0.3
-            weights[f] = w
+        weights = dict(self._family_weights(kind, hint))
         decay = [_N_FAMILIES_DECAY ** i for i in range(max_families)]
         wanted = rng.choices(range(1, max_families + 1), weights=decay)[0]
         picked: list[str] = []
@@ -1681,7 +1695,7 @@ class IrrelevantTagGenerator:
             if countries and not country:
                 country = _country_for(family, kind, rng, hint)
             picked.append(family)
-        ctx = _Ctx(rng, base, country or self._random_country(rng, hint), branded="brand" in picked)
+        ctx = _Ctx(rng, base, country or self._random_country(rng, hint), branded="brand" in picked, kind=kind)
         tags = self._keep([tag for family in picked for tag in _BUNDLES[family](ctx)])
         if max_tags is not None and len(tags) > max_tags:
             keep = sorted(rng.sample(range(len(tags)), rng.randint(1, max_tags)))

@@ -25,6 +25,7 @@ from .errors import ConfigError
 from .tags import Tagset
 
 DEFAULT_LIST = "irrelevant_keys.txt"
+_MEMO_KEYS = 1 << 18  # OSM has about 100k distinct keys in use; a bound all the same
 
 
 @dataclass(frozen=True)
@@ -104,6 +105,8 @@ class KeyMatcher:
 
     irrelevant: _Patterns = field(default_factory=_Patterns)
     keep: _Patterns = field(default_factory=_Patterns)
+    # key -> is_irrelevant: the sampler asks about the same few thousand keys millions of times
+    _memo: dict = field(default_factory=dict, init=False, repr=False, compare=False, hash=False)
 
     @classmethod
     def from_patterns(cls, patterns: Iterable[str]) -> "KeyMatcher":
@@ -123,7 +126,12 @@ class KeyMatcher:
         return cls.from_patterns(relevance_patterns(cfg))
 
     def is_irrelevant(self, key: str) -> bool:
-        return self.irrelevant.match(key) and not self.keep.match(key)
+        known = self._memo.get(key)
+        if known is None:
+            if len(self._memo) >= _MEMO_KEYS:
+                self._memo.clear()
+            known = self._memo[key] = self.irrelevant.match(key) and not self.keep.match(key)
+        return known
 
     def is_relevant(self, key: str) -> bool:
         return not self.is_irrelevant(key)

@@ -39,6 +39,21 @@ def _check_text(what: str, text: str) -> None:
         raise TagParseError(f"{what} {text!r} has surrounding whitespace")
 
 
+def _check_pair(pair, seen: dict[str, str]) -> tuple[str, str]:
+    """``pair`` as a valid (key, value) whose key is new or has the same value in ``seen``;
+    otherwise a TagParseError that says what is wrong."""
+    if not (isinstance(pair, tuple | list) and len(pair) == 2):
+        raise TagParseError(f"a tag must be a (key, value) pair, got {pair!r}")
+    key, value = pair
+    if not isinstance(key, str) or not isinstance(value, str):
+        raise TagParseError(f"tag key and value must be strings, got {key!r}={value!r}")
+    _check_text("key", key)
+    _check_text(f"value of {key!r}", value)
+    if key in seen and seen[key] != value:
+        raise TagParseError(f"key {key!r} given twice with different values ({seen[key]!r}, {value!r})")
+    return key, value
+
+
 class Tagset(Mapping[str, str]):
     """An immutable set of OSM tags. Equality and hashing ignore tag order (canonical form: a
     tuple of (key, value) sorted by key). Iteration and ``serialize`` keep the given order."""
@@ -49,19 +64,28 @@ class Tagset(Mapping[str, str]):
         items = list(tags.items()) if isinstance(tags, Mapping) else list(tags)
         seen: dict[str, str] = {}
         for pair in items:
-            if not (isinstance(pair, tuple | list) and len(pair) == 2):
-                raise TagParseError(f"a tag must be a (key, value) pair, got {pair!r}")
-            key, value = pair
-            if not isinstance(key, str) or not isinstance(value, str):
-                raise TagParseError(f"tag key and value must be strings, got {key!r}={value!r}")
-            _check_text("key", key)
-            _check_text(f"value of {key!r}", value)
-            if key in seen and seen[key] != value:
-                raise TagParseError(f"key {key!r} given twice with different values ({seen[key]!r}, {value!r})")
-            seen[key] = value
+            # the common case inline (a pair of stripped, non-empty strings, a new key); anything
+            # else goes to _check_pair, which repeats the checks and says what is wrong
+            if (type(pair) is tuple and len(pair) == 2 and type(pair[0]) is str and type(pair[1]) is str
+                    and pair[0] and pair[1] and pair[0] == pair[0].strip() and pair[1] == pair[1].strip()
+                    and pair[0] not in seen):
+                seen[pair[0]] = pair[1]
+            else:
+                key, value = _check_pair(pair, seen)
+                seen[key] = value
         self._dict = seen
         self._items = tuple(seen.items())
         self._canonical = tuple(sorted(self._items))
+
+    @classmethod
+    def _of_valid(cls, pairs: Iterable[tuple[str, str]]) -> "Tagset":
+        """A tagset of pairs taken from valid tagsets (distinct keys, valid keys and values),
+        without checking them again: the hot paths of pair sampling build millions."""
+        ts = cls.__new__(cls)
+        ts._dict = dict(pairs)
+        ts._items = tuple(ts._dict.items())
+        ts._canonical = tuple(sorted(ts._items))
+        return ts
 
     # -- constructors -------------------------------------------------------------------------
     @classmethod
@@ -91,6 +115,12 @@ class Tagset(Mapping[str, str]):
     def __iter__(self) -> Iterator[str]:
         return iter(self._dict)
 
+    def __contains__(self, key: object) -> bool:
+        return key in self._dict
+
+    def get(self, key: str, default=None):
+        return self._dict.get(key, default)
+
     def __len__(self) -> int:
         return len(self._items)
 
@@ -119,7 +149,7 @@ class Tagset(Mapping[str, str]):
 
     def subset(self, keep) -> "Tagset":
         """The tags whose key satisfies ``keep(key)``, in the given order."""
-        return Tagset([(k, v) for k, v in self._items if keep(k)])
+        return Tagset._of_valid([(k, v) for k, v in self._items if keep(k)])
 
     def to_text(self, *, sort: bool = False, rng: random.Random | None = None) -> str:
         return serialize(self, sort=sort, rng=rng)
@@ -127,10 +157,14 @@ class Tagset(Mapping[str, str]):
 
 # -- text format ----------------------------------------------------------------------------------
 def _escape_key(key: str) -> str:
+    if "\\" not in key and ";" not in key and "=" not in key:
+        return key
     return key.replace("\\", "\\\\").replace(";", "\\;").replace("=", "\\=")
 
 
 def _escape_value(value: str) -> str:
+    if "\\" not in value and ";" not in value:
+        return value  # nothing to escape: no backslash, and no ';' that could start a part
     value = value.replace("\\", "\\\\")
     segments = value.split(";")
     # Decide from the right: a plain ';' starts a part that runs up to the next plain ';', i.e.
