@@ -90,6 +90,22 @@ def shuffled(tagsets, tmp_path_factory):
     return out
 
 
+@pytest.fixture(scope="module")
+def third(tagsets, tmp_path_factory):
+    """Every third bundled tagset (and the same rows shuffled): enough groups for the properties
+    below at a third of the cost of the whole extract."""
+    import random
+
+    table = pq.read_table(tagsets)
+    small = table.take(list(range(0, table.num_rows, 3)))
+    folder = tmp_path_factory.mktemp("third")
+    pq.write_table(small, folder / "tagsets.parquet")
+    order = list(range(small.num_rows))
+    random.Random(7).shuffle(order)
+    pq.write_table(small.take(order), folder / "shuffled.parquet")
+    return folder / "tagsets.parquet", folder / "shuffled.parquet"
+
+
 def _config(name: str) -> tuple[PairsConfig, object]:
     if name in ("fixture", "swap"):
         return PairsConfig(pairs_per_group=4, hard_negatives=True, swap_names=0.5 if name == "swap" else 0.0), None
@@ -116,14 +132,15 @@ def test_pairs_equal_the_in_memory_algorithm_on_the_bundled_data(tagsets, tmp_pa
     assert all(v["kept"] == v["seen"] for split in kept.values() for k, v in split.items() if "seen" in v)
 
 
-def test_shards_depend_only_on_rows_and_shard_size(tagsets, tmp_path):
+def test_shards_depend_only_on_rows_and_shard_size(third, tmp_path):
+    tagsets = third[0]
     cfg = PairsConfig(pairs_per_group=4, hard_negatives=True)
     build_pairs(tagsets, tmp_path / "one", cfg)
-    small = PairsConfig(pairs_per_group=4, hard_negatives=True, shard_rows=3000)
-    build_pairs(tagsets, tmp_path / "a", small, batch_rows=777)
-    build_pairs(tagsets, tmp_path / "b", small, batch_rows=5000)
+    small = PairsConfig(pairs_per_group=4, hard_negatives=True, shard_rows=1000)
+    build_pairs(tagsets, tmp_path / "a", small, batch_rows=277)
+    build_pairs(tagsets, tmp_path / "b", small, batch_rows=1700)
     files = pair_files(tmp_path / "a", "train")
-    assert len(files) > 3 and all(pq.read_metadata(f).num_rows == 3000 for f in files[:-1])
+    assert len(files) > 3 and all(pq.read_metadata(f).num_rows == 1000 for f in files[:-1])
     assert [f.name for f in files] == [f"train-{i:05d}.parquet" for i in range(len(files))]
     for split in ("train", "validation"):
         one = read_pairs(tmp_path / "one", split)
@@ -140,10 +157,11 @@ def test_shards_depend_only_on_rows_and_shard_size(tagsets, tmp_path):
     assert meta["shards"]["train"] == [f.name for f in files] and meta["train_pairs"] == len(ds)
 
 
-def test_capped_state_is_deterministic_and_independent_of_row_order(tagsets, shuffled, tmp_path):
+def test_capped_state_is_deterministic_and_independent_of_row_order(third, tmp_path):
+    tagsets, shuffled = third
     cfg = PairsConfig(pairs_per_group=4, hard_negatives=True, swap_names=0.5, **SMALL_CAPS)
-    build_pairs(tagsets, tmp_path / "a", cfg, batch_rows=1000)
-    build_pairs(shuffled, tmp_path / "b", cfg, batch_rows=3000)
+    build_pairs(tagsets, tmp_path / "a", cfg, batch_rows=300)
+    build_pairs(shuffled, tmp_path / "b", cfg, batch_rows=1100)
     names = sorted(p.name for p in (tmp_path / "a").iterdir() if p.suffix == ".parquet")
     assert names == sorted(p.name for p in (tmp_path / "b").iterdir() if p.suffix == ".parquet")
     for name in names:
@@ -153,7 +171,8 @@ def test_capped_state_is_deterministic_and_independent_of_row_order(tagsets, shu
     assert kept["relevant_tags"]["kept"] == 200 < kept["relevant_tags"]["seen"]
     assert kept["names"]["kept"] == 30 < kept["names"]["seen"]
     # the caps change the draws, and every pair is still a pair
-    assert _rows_sha256(pair_files(tmp_path / "a", "train")) != GOLDEN_PAIRS["swap"]["train"]
+    build_pairs(tagsets, tmp_path / "uncapped", PairsConfig(pairs_per_group=4, hard_negatives=True, swap_names=0.5))
+    assert _rows_sha256(pair_files(tmp_path / "a", "train")) != _rows_sha256(pair_files(tmp_path / "uncapped", "train"))
     m = KeyMatcher.default()
     groups = {g["group_id"]: parse(g["relevant"]) for g in pq.read_table(tmp_path / "a" / "groups.parquet").to_pylist()}
     for row in read_pairs(tmp_path / "a", "train").to_pylist():
