@@ -22,6 +22,7 @@ train:
   warmup_ratio: 0.1
   eval_steps: 15
   eval_pairs: 256
+  eval_triplets: 500
   save_steps: 10
   save_total_limit: 2
   logging_steps: 5

@@ -245,7 +245,7 @@ class TrainConfig(_Checked):
     rules = {"loss": _one_of(*LOSSES), "batch_size": _AT_LEAST_1, "mini_batch_size": _AT_LEAST_1, "epochs": _POSITIVE,
              "max_steps": _ALL_OR_AT_LEAST_1, "learning_rate": _POSITIVE, "warmup_ratio": _FRACTION,
              "weight_decay": _AT_LEAST_0, "scale": _POSITIVE, "eval_steps": _AT_LEAST_1,
-             "eval_pairs": _ALL_OR_AT_LEAST_1, "save_steps": _AT_LEAST_1, "save_total_limit": _AT_LEAST_1,
+             "eval_pairs": _ALL_OR_AT_LEAST_1, "eval_triplets": _ALL_OR_AT_LEAST_1, "save_steps": _AT_LEAST_1, "save_total_limit": _AT_LEAST_1,
              "logging_steps": _AT_LEAST_1, "num_workers": _AT_LEAST_0,
              "mixed_precision": _one_of("no", "fp16", "bf16")}
 
@@ -275,6 +275,9 @@ class TrainConfig(_Checked):
     eval_pairs: int = 2048
     """Validation pairs used for the periodic loss (a fixed seeded sample; -1: all). The loss is
     an in-batch loss, so it is computed at the training batch size and compared to ln(batch)."""
+    eval_triplets: int = 2000
+    """Held-out one-edit triplets scored at every evaluation step and in results.json (a fixed
+    seeded sample of the validation rows; -1: all)."""
     save_steps: int = 50
     save_total_limit: int = 2
     """Checkpoints kept (newest first); --resume continues from the last one."""

@@ -260,7 +260,7 @@ def _evaluator(run: RunFolder, cfg: RunConfig):
     (``eval_heldout_triplets_triplet_accuracy``, ...); None when the pairs have no negatives."""
     from .evaluation.triplets import heldout_triplet_evaluator
 
-    return heldout_triplet_evaluator(run.pairs, seed=cfg.train.seed)
+    return heldout_triplet_evaluator(run.pairs, max_rows=cfg.train.eval_triplets, seed=cfg.train.seed)
 
 
 def _final_eval(trainer) -> dict:
@@ -311,7 +311,7 @@ def _write_outputs(model, trainer, cfg: RunConfig, run: RunFolder, seconds: floa
         "final_train_loss": train_losses[-1] if train_losses else None,
         "final_validation_loss": final_eval.get("eval_loss"),
         "heldout_one_edit_triplets": (_logged_triplets(final_eval, trainer.evaluator)
-                                      or heldout_triplets(embed, run.pairs, seed=t.seed)),
+                                      or heldout_triplets(embed, run.pairs, max_rows=t.eval_triplets, seed=t.seed)),
         "probes": quick_probes(embed),
     }
     write_text(run.results, json.dumps(results, indent=2))

@@ -70,8 +70,8 @@ def test_loss_falls_and_embeddings_differ(tiny_run):
     # results.json reuses the last logged evaluation: it equals scoring the saved model afresh
     from tagbert.evaluation.triplets import heldout_triplets
 
-    fresh = heldout_triplets(lambda t: m.encode(t, batch_size=256), run / "pairs", seed=0)
-    assert fresh["triplets"] == final["triplets"] > 0
+    fresh = heldout_triplets(lambda t: m.encode(t, batch_size=256), run / "pairs", max_rows=500, seed=0)
+    assert fresh["triplets"] == final["triplets"] == 500  # tiny.yaml's train.eval_triplets
     for key in ("triplet_accuracy", "mean_cos_irrelevant_edit", "mean_cos_meaningful_edit"):
         assert fresh[key] == pytest.approx(final[key], abs=1e-5), key
     e = m.encode(["highway=primary", "building=yes", "amenity=cafe", "lanes=2;oneway=yes"])

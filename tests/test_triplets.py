@@ -57,6 +57,7 @@ def test_evaluator_and_heldout_triplets_score_the_same_rows(tmp_path):
     two = heldout_triplet_evaluator(pairs, max_rows=2, seed=3)
     assert len(two.anchors) == 2 and two.scores(_bag) == heldout_triplets(_bag, pairs, max_rows=2, seed=3)
     assert [cols[0].index(a) for a in two.anchors] == sorted(cols[0].index(a) for a in two.anchors)  # file order
+    assert heldout_triplet_evaluator(pairs, max_rows=-1).anchors == cols[0]  # train.eval_triplets: -1, all rows
 
 
 def test_no_evaluator_without_negatives(tmp_path):

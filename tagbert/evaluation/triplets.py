@@ -56,17 +56,17 @@ class HeldoutTripletEvaluator(SentenceEvaluator):
 
 def heldout_triplet_evaluator(pairs_dir: str | Path, *, max_rows: int = 2000, seed: int = 0,
                               name: str = "heldout_triplets", batch_size: int = 256) -> HeldoutTripletEvaluator | None:
-    """The evaluator of up to ``max_rows`` validation rows of ``pairs_dir`` (drawn by ``seed``);
-    None when the pairs have no negatives."""
+    """The evaluator of up to ``max_rows`` validation rows of ``pairs_dir`` (drawn by ``seed``;
+    -1: all of them, in order); None when the pairs have no negatives."""
     from ..pairs import read_pairs
 
     table = read_pairs(pairs_dir, "validation")
     if "negative" not in table.column_names or table.num_rows == 0:
         return None
-    rng = np.random.default_rng(seed)
-    idx = np.sort(rng.choice(table.num_rows, size=min(max_rows, table.num_rows), replace=False))
-    rows = table.take(idx)
-    anchors, positives, negatives = (rows[c].to_pylist() for c in ("anchor", "positive", "negative"))
+    if 0 <= max_rows < table.num_rows:
+        rng = np.random.default_rng(seed)
+        table = table.take(np.sort(rng.choice(table.num_rows, size=max_rows, replace=False)))
+    anchors, positives, negatives = (table[c].to_pylist() for c in ("anchor", "positive", "negative"))
     return HeldoutTripletEvaluator(anchors, positives, negatives, name=name, batch_size=batch_size)
 
 
