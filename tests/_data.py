@@ -17,6 +17,19 @@ def bundled_tagsets(tmp_path_factory) -> Path:
     return _CACHE["tagsets"]
 
 
+def bundled_pairs(tmp_path_factory) -> Path:
+    """pairs/ of the bundled tagsets with ``PairsConfig(pairs_per_group=4, hard_negatives=True)``,
+    built once per session (test_pairs.py reads it; test_scale.py checks its golden digests)."""
+    if "pairs" not in _CACHE:
+        from tagbert.config import PairsConfig
+        from tagbert.pairs import build_pairs
+
+        out = tmp_path_factory.mktemp("bundled-pairs") / "pairs"
+        build_pairs(bundled_tagsets(tmp_path_factory), out, PairsConfig(pairs_per_group=4, hard_negatives=True))
+        _CACHE["pairs"] = out
+    return _CACHE["pairs"]
+
+
 def small_run(folder: Path, tagsets_path: Path, every: int, **pairs) -> Path:
     """A run folder (every ``every``-th bundled tagset in tagsets.parquet, and pairs/ built with
     ``PairsConfig(**pairs)``) small enough for 'tagbert eval' in seconds."""

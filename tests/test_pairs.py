@@ -9,7 +9,7 @@ from tagbert.pairs import build_pairs, group_tagsets, load_pairs, pair_files, re
 from tagbert.relevance import KeyMatcher
 from tagbert.tags import Tagset, parse
 
-from ._data import bundled_tagsets
+from ._data import bundled_pairs, bundled_tagsets
 
 M = KeyMatcher.default()
 
@@ -21,9 +21,7 @@ def tagsets(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def pairs_dir(tagsets, tmp_path_factory):
-    out = tmp_path_factory.mktemp("pairs") / "pairs"
-    build_pairs(tagsets, out, PairsConfig(pairs_per_group=4, hard_negatives=True))
-    return out
+    return bundled_pairs(tmp_path_factory)  # PairsConfig(pairs_per_group=4, hard_negatives=True)
 
 
 def rel(text):

@@ -123,21 +123,34 @@ def test_unknown_config_key_is_an_error(tmp_path):
     assert len(proc.stderr.strip().splitlines()) == 1
 
 
-def test_two_cpu_processes_train_and_save(tiny_run, tmp_path):
-    """torchrun with two gloo processes (what `accelerate launch --multi_gpu` starts on a machine
-    without GPUs): both ranks must build the same model and rank 0 writes it."""
-    run = tmp_path / "run2"
+def _torchrun(run: Path, *extra: str) -> list[str]:
+    """The tiny config for 20 steps in two gloo processes (what `accelerate launch --multi_gpu`
+    starts on a machine without GPUs), into ``run``."""
+    return [sys.executable, "-m", "torch.distributed.run", "--nproc_per_node", "2",
+            *pretrain_cmd(run, "--set", "train.max_steps=20", *extra)[1:]]
+
+
+def _copy_inputs(tiny_run, run: Path) -> Path:
     run.mkdir()
     for part in ("tokenizer", "pairs"):
         shutil.copytree(tiny_run[0] / part, run / part)
-    proc = subprocess.run([sys.executable, "-m", "torch.distributed.run", "--nproc_per_node", "2",
-                           str(ROOT / "tagbert/pretrain.py"), "--config", str(ROOT / "configs/tiny.yaml"),
-                           "--no-progress", "--set", f"data.out_dir={run}", "--set", "train.max_steps=4",
-                           "--set", "train.eval_steps=4", "--set", "train.save_steps=4"],
-                          capture_output=True, text=True, timeout=900)
+    return run
+
+
+@pytest.fixture(scope="module")
+def two_process_run(tiny_run, tmp_path_factory):
+    """An uninterrupted two-process run (both this file's two-process tests read it)."""
+    run = _copy_inputs(tiny_run, tmp_path_factory.mktemp("two") / "uninterrupted")
+    proc = subprocess.run(_torchrun(run), capture_output=True, text=True, timeout=900)
     assert proc.returncode == 0, proc.stderr[-3000:]
+    return run, proc
+
+
+def test_two_cpu_processes_train_and_save(two_process_run):
+    """Both ranks must build the same model and rank 0 writes it."""
+    run, proc = two_process_run
     results = json.loads((run / "results.json").read_text())
-    assert results["processes"] == 2 and results["global_steps"] == 4
+    assert results["processes"] == 2 and results["global_steps"] == 20
     assert (run / "model" / "model.safetensors").is_file()
     assert proc.stdout.strip().splitlines()[-1] == str(run / "model")
 
@@ -316,23 +329,11 @@ def _kill_processes_mentioning(text: str) -> int:
 
 @pytest.mark.slow
 @pytest.mark.skipif(not Path("/proc").is_dir(), reason="finds torchrun's workers through /proc")
-def test_two_processes_killed_and_resumed_match_an_uninterrupted_two_process_run(tiny_run, tmp_path):
+def test_two_processes_killed_and_resumed_match_an_uninterrupted_two_process_run(tiny_run, two_process_run, tmp_path):
     from tagbert.training import checkpoint_complete, find_checkpoints
 
-    def torchrun(run: Path, *extra: str) -> list[str]:
-        return [sys.executable, "-m", "torch.distributed.run", "--nproc_per_node", "2",
-                *pretrain_cmd(run, "--set", "train.max_steps=20", *extra)[1:]]
-
-    runs = {}
-    for name in ("uninterrupted", "killed"):
-        runs[name] = tmp_path / name
-        runs[name].mkdir()
-        for part in ("tokenizer", "pairs"):
-            shutil.copytree(tiny_run[0] / part, runs[name] / part)
-    proc = subprocess.run(torchrun(runs["uninterrupted"]), capture_output=True, text=True, timeout=900)
-    assert proc.returncode == 0, proc.stderr[-3000:]
-
-    proc = subprocess.Popen(torchrun(runs["killed"]), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    runs = {"uninterrupted": two_process_run[0], "killed": _copy_inputs(tiny_run, tmp_path / "killed")}
+    proc = subprocess.Popen(_torchrun(runs["killed"]), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     ckpt = runs["killed"] / "checkpoints" / "checkpoint-10"
     deadline = time.time() + 600
     while not checkpoint_complete(ckpt, world=2):
@@ -343,7 +344,7 @@ def test_two_processes_killed_and_resumed_match_an_uninterrupted_two_process_run
     assert not (runs["killed"] / "model").exists()
     assert find_checkpoints(runs["killed"] / "checkpoints", world=2)[0] == ckpt
 
-    proc = subprocess.run(torchrun(runs["killed"], "--resume"), capture_output=True, text=True, timeout=900)
+    proc = subprocess.run(_torchrun(runs["killed"], "--resume"), capture_output=True, text=True, timeout=900)
     assert proc.returncode == 0, proc.stderr[-3000:]
     assert f"resuming from {ckpt} at step 10" in proc.stderr
     got = _weights(runs["killed"] / "model" / "model.safetensors")

@@ -24,7 +24,7 @@ from tagbert.pairs import NO_GROUP, GroupIndex, build_pairs, load_pairs, pair_fi
 from tagbert.relevance import KeyMatcher
 from tagbert.tags import parse
 
-from ._data import bundled_tagsets
+from ._data import bundled_pairs, bundled_tagsets
 
 BUNDLED_TAGSETS = "828e56cd5019967bf32343a4dbcbcd186c74e987f07fe43c5f45406b4e246d03"
 GOLDEN_PAIRS = {
@@ -116,10 +116,13 @@ def _config(name: str) -> tuple[PairsConfig, object]:
 
 
 @pytest.mark.parametrize("name", ["fixture", "base", "swap"])
-def test_pairs_equal_the_in_memory_algorithm_on_the_bundled_data(tagsets, tmp_path, name):
+def test_pairs_equal_the_in_memory_algorithm_on_the_bundled_data(tagsets, tmp_path, tmp_path_factory, name):
     cfg, generator = _config(name)
-    out = tmp_path / "pairs"
-    build_pairs(tagsets, out, cfg, generator=generator)
+    if name == "fixture":
+        out = bundled_pairs(tmp_path_factory)  # built once for test_pairs.py too, with this config
+    else:
+        out = tmp_path / "pairs"
+        build_pairs(tagsets, out, cfg, generator=generator)
     golden = GOLDEN_PAIRS[name]
     for split in ("train", "validation"):
         files = pair_files(out, split)
