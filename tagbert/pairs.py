@@ -242,14 +242,14 @@ class PairSampler:
                 if v is None and k in self.values:
                     v = self.values[k].draw(rng, exclude=anchor[k])
                 if v is not None:
-                    return Tagset._of_valid([(kk, v if kk == k else vv) for kk, vv in anchor.pairs])
+                    return Tagset.from_valid_pairs([(kk, v if kk == k else vv) for kk, vv in anchor.pairs])
         if r < 0.8 and len(relevant) >= 2:
             [k] = rng.choices(relevant, weights)
-            return Tagset._of_valid([(kk, vv) for kk, vv in anchor.pairs if kk != k])
+            return Tagset.from_valid_pairs([(kk, vv) for kk, vv in anchor.pairs if kk != k])
         for _ in range(8):
             k, v = self.relevant_tags[rng.randrange(len(self.relevant_tags))]
             if k not in anchor:
-                return Tagset._of_valid(list(anchor.pairs) + [(k, v)])
+                return Tagset.from_valid_pairs(list(anchor.pairs) + [(k, v)])
         return None
 
     def hard_negative(self, anchor: Tagset) -> tuple[Tagset, int] | None:
@@ -422,7 +422,7 @@ class _Members(Sequence):
         if ts is None:
             if len(self._cache) > 64:
                 self._cache.clear()
-            ts = self._cache[i] = Tagset._of_valid(zip(self.keys[i], self.values[i]))  # an extract's tagset
+            ts = self._cache[i] = Tagset.from_valid_pairs(zip(self.keys[i], self.values[i]))  # an extract's tagset
         return ts
 
 

@@ -78,7 +78,7 @@ class Tagset(Mapping[str, str]):
         self._canonical = tuple(sorted(self._items))
 
     @classmethod
-    def _of_valid(cls, pairs: Iterable[tuple[str, str]]) -> "Tagset":
+    def from_valid_pairs(cls, pairs: Iterable[tuple[str, str]]) -> "Tagset":
         """A tagset of pairs taken from valid tagsets (distinct keys, valid keys and values),
         without checking them again: the hot paths of pair sampling build millions."""
         ts = cls.__new__(cls)
@@ -149,7 +149,7 @@ class Tagset(Mapping[str, str]):
 
     def subset(self, keep) -> "Tagset":
         """The tags whose key satisfies ``keep(key)``, in the given order."""
-        return Tagset._of_valid([(k, v) for k, v in self._items if keep(k)])
+        return Tagset.from_valid_pairs([(k, v) for k, v in self._items if keep(k)])
 
     def to_text(self, *, sort: bool = False, rng: random.Random | None = None) -> str:
         return serialize(self, sort=sort, rng=rng)

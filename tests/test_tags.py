@@ -262,6 +262,9 @@ def test_round_trip_property(pairs):
     assert back.pairs == t.pairs  # order is kept too
     assert parse(serialize(t, sort=True)) == t
     assert serialize(back) == text
+    unchecked = Tagset.from_valid_pairs(t.pairs)  # the sampler's constructor: the same tagset
+    assert unchecked.pairs == t.pairs and unchecked.canonical == t.canonical and hash(unchecked) == hash(t)
+    assert serialize(unchecked) == text and dict(unchecked) == dict(t)
 
 
 @SETTINGS
