@@ -77,33 +77,31 @@ def tagsets(tmp_path_factory):
     return path
 
 
+def _write_shuffled(table, path):
+    """``table``'s rows in another (fixed) order, written to ``path``."""
+    import random
+
+    order = list(range(table.num_rows))
+    random.Random(7).shuffle(order)
+    pq.write_table(table.take(order), path)
+    return path
+
+
 @pytest.fixture(scope="module")
 def shuffled(tagsets, tmp_path_factory):
     """The bundled tagsets with their rows in another order."""
-    import random
-
-    table = pq.read_table(tagsets)
-    order = list(range(table.num_rows))
-    random.Random(7).shuffle(order)
-    out = tmp_path_factory.mktemp("shuffled") / "tagsets.parquet"
-    pq.write_table(table.take(order), out)
-    return out
+    return _write_shuffled(pq.read_table(tagsets), tmp_path_factory.mktemp("shuffled") / "tagsets.parquet")
 
 
 @pytest.fixture(scope="module")
 def third(tagsets, tmp_path_factory):
     """Every third bundled tagset (and the same rows shuffled): enough groups for the properties
     below at a third of the cost of the whole extract."""
-    import random
-
     table = pq.read_table(tagsets)
     small = table.take(list(range(0, table.num_rows, 3)))
     folder = tmp_path_factory.mktemp("third")
     pq.write_table(small, folder / "tagsets.parquet")
-    order = list(range(small.num_rows))
-    random.Random(7).shuffle(order)
-    pq.write_table(small.take(order), folder / "shuffled.parquet")
-    return folder / "tagsets.parquet", folder / "shuffled.parquet"
+    return folder / "tagsets.parquet", _write_shuffled(small, folder / "shuffled.parquet")
 
 
 def _config(name: str) -> tuple[PairsConfig, object]:
