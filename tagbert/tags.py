@@ -77,6 +77,7 @@ class Tagset(Mapping[str, str]):
         self._items = tuple(seen.items())
         self._canonical = tuple(sorted(self._items))
 
+    # -- constructors -------------------------------------------------------------------------
     @classmethod
     def from_valid_pairs(cls, pairs: Iterable[tuple[str, str]]) -> "Tagset":
         """A tagset of pairs taken from valid tagsets (distinct keys, valid keys and values),
@@ -87,7 +88,6 @@ class Tagset(Mapping[str, str]):
         ts._canonical = tuple(sorted(ts._items))
         return ts
 
-    # -- constructors -------------------------------------------------------------------------
     @classmethod
     def from_osm(cls, keys: Iterable[str], values: Iterable[str]) -> "Tagset":
         """Build from raw OSM keys/values, dropping tags that are empty after stripping whitespace
