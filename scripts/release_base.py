@@ -26,7 +26,7 @@ MODEL_FILES = ("config.json", "config_sentence_transformers.json", "model.safete
 # the rows of report.md's tables that the card shows (substring match on the row label)
 HEADLINE = {
     "sensitivity: triplet accuracy (heldout)": ("all_meaningful", "maxspeed", "shop", "lanes", "highway_class"),
-    "sensitivity: mean cosine (heldout)": ("all_meaningful", "all_irrelevant", "name_other_script",
+    "sensitivity: mean cosine (heldout)": ("all_meaningful", "all_irrelevant", "name_changed", "name_other_script",
                                            "import_tags_added", "brand_added", "source_import_dropped"),
     "retrieval (held-out groups)": ("mrr@10", "recall@10"),
     "generalisation (per source)": ("triplet accuracy", "all-irrelevant", "families"),
