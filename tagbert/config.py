@@ -106,7 +106,7 @@ class PairsConfig(_Checked):
              "generated_irrelevant": _FRACTION, "anchor_irrelevant": _FRACTION, "generated_max_tags": _AT_LEAST_1,
              "swap_names": _FRACTION,
              "focus_keys_weight": _POSITIVE, "numeric_neighbours": _FRACTION,
-             "shard_rows": _AT_LEAST_1, "max_donors": _AT_LEAST_1, "max_relevant_tags": _AT_LEAST_1,
+             "shard_rows": _AT_LEAST_1, "row_group_rows": _AT_LEAST_1, "max_donors": _AT_LEAST_1, "max_relevant_tags": _AT_LEAST_1,
              "max_values_per_key": _AT_LEAST_1, "max_names": _AT_LEAST_1}
 
     pairs_per_group: int = 20
@@ -147,8 +147,11 @@ class PairsConfig(_Checked):
     neighbouring number (3, 60, 40 mph) rather than to another value seen with the key, so the
     model learns to read numbers instead of memorising values."""
     shard_rows: int = 500_000
-    """Pair rows per Parquet shard (``train-00000.parquet``, ...); a shard is held in memory
-    while it is written (~150 MB at 500k rows with negatives)."""
+    """Pair rows per Parquet shard (``train-00000.parquet``, ...)."""
+    row_group_rows: int = 65_536
+    """Pair rows per Parquet row group inside a shard: the sampler holds at most this many rows
+    before writing them, so memory does not grow with ``shard_rows``. A shard of at most this many
+    rows is one row group (the bundled data's shards, byte-identical to earlier releases)."""
     max_donors: int = 1_000_000
     """At most this many real irrelevant-tag sets per split to transplant from (a fixed hashed
     sample above it); the bundled configs stay below it, so their pairs are unchanged."""

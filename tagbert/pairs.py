@@ -314,12 +314,6 @@ def neighbour_number(value: str, rng: random.Random) -> str | None:
     return f"{out}{unit}"
 
 
-def _write_parquet(table, path: Path) -> None:
-    import pyarrow.parquet as pq
-
-    pq.write_table(table, path, compression="zstd")
-
-
 # -- bounded state ----------------------------------------------------------------------------------
 _MASK64 = (1 << 64) - 1
 
@@ -505,8 +499,12 @@ class _Chunks:
             self.pending.append(table)
             self.pending_rows += table.num_rows
             self.rows += table.num_rows
-        while self.pending_rows >= self.chunk_rows:
-            self._next(self.chunk_rows)
+        while self.pending_rows >= self._want():
+            self._next(self._want())
+
+    def _want(self) -> int:
+        """The size of the next table handed on."""
+        return self.chunk_rows
 
     def _next(self, n: int) -> None:
         import pyarrow as pa
@@ -528,19 +526,39 @@ class _Chunks:
 
 class _Shards(_Chunks):
     """Rows appended in order, written as ``{split}-00000.parquet``, ... of exactly
-    ``shard_rows`` rows each (the last one fewer; one empty shard when there are no rows)."""
+    ``shard_rows`` rows each (the last one fewer; one empty shard when there are no rows), each
+    through a ``ParquetWriter`` in row groups of ``row_group_rows`` rows (a shard's last row group
+    fewer), so that at most one row group is held in memory. A shard of one row group is
+    byte-identical to ``pq.write_table`` of its rows."""
 
-    def __init__(self, folder: Path, split: str, schema, shard_rows: int):
-        super().__init__(schema, shard_rows)
+    def __init__(self, folder: Path, split: str, schema, shard_rows: int, row_group_rows: int | None = None):
+        super().__init__(schema, row_group_rows or shard_rows)
         self.folder, self.split, self.files = folder, split, []
+        self.shard_rows, self.writer, self.in_shard = shard_rows, None, 0
+
+    def _want(self) -> int:
+        return min(self.chunk_rows, self.shard_rows - self.in_shard)
 
     def _emit(self, table) -> None:
-        name = shard_name(self.split, len(self.files))
-        _write_parquet(table, self.folder / name)
-        self.files.append(name)
+        import pyarrow.parquet as pq
+
+        if self.writer is None:
+            name = shard_name(self.split, len(self.files))
+            self.writer = pq.ParquetWriter(self.folder / name, self.schema, compression="zstd")
+            self.files.append(name)
+        self.writer.write_table(table)
+        self.in_shard += table.num_rows
+        if self.in_shard == self.shard_rows:
+            self._end_shard()
+
+    def _end_shard(self) -> None:
+        self.writer.close()
+        self.writer, self.in_shard = None, 0
 
     def close(self) -> list[str]:
         self._close()
+        if self.writer is not None:
+            self._end_shard()
         return self.files
 
 
@@ -791,7 +809,7 @@ def build_pairs(tagsets_path: str | Path, out_dir: str | Path, cfg: PairsConfig 
                 if cfg.swap_names:
                     bounds[split]["names"] = {"kept": len(state.names), "seen": names.seen}
                 del values[split]
-                out = _Shards(tmp, split, schema, cfg.shard_rows)
+                out = _Shards(tmp, split, schema, cfg.shard_rows, cfg.row_group_rows)
                 if counts[f"{split}_groups"]:
                     sampler = PairSampler([], matcher, cfg, index, _OtherSplit(index, split), generator,
                                           split=split, state=state)

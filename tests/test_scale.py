@@ -137,11 +137,14 @@ def test_shards_depend_only_on_rows_and_shard_size(third, tmp_path):
     tagsets = third[0]
     cfg = PairsConfig(pairs_per_group=4, hard_negatives=True)
     build_pairs(tagsets, tmp_path / "one", cfg)
-    small = PairsConfig(pairs_per_group=4, hard_negatives=True, shard_rows=1000)
+    small = PairsConfig(pairs_per_group=4, hard_negatives=True, shard_rows=1000, row_group_rows=300)
     build_pairs(tagsets, tmp_path / "a", small, batch_rows=277)
     build_pairs(tagsets, tmp_path / "b", small, batch_rows=1700)
     files = pair_files(tmp_path / "a", "train")
     assert len(files) > 3 and all(pq.read_metadata(f).num_rows == 1000 for f in files[:-1])
+    # each shard written in row groups of 300 rows (its last one fewer), never held whole
+    assert all([pq.read_metadata(f).row_group(i).num_rows for i in range(4)] == [300, 300, 300, 100]
+               for f in files[:-1])
     assert [f.name for f in files] == [f"train-{i:05d}.parquet" for i in range(len(files))]
     for split in ("train", "validation"):
         one = read_pairs(tmp_path / "one", split)
@@ -151,6 +154,11 @@ def test_shards_depend_only_on_rows_and_shard_size(third, tmp_path):
     # groups.parquet: the same rows, in row groups of shard_rows
     assert pq.read_table(tmp_path / "a" / "groups.parquet").equals(pq.read_table(tmp_path / "one" / "groups.parquet"))
     assert (tmp_path / "a" / "groups.parquet").read_bytes() == (tmp_path / "b" / "groups.parquet").read_bytes()
+    # a shard of one row group is the very file pq.write_table makes of its rows
+    single = pair_files(tmp_path / "one", "validation")[0]
+    assert pq.read_metadata(single).num_row_groups == 1
+    pq.write_table(pq.read_table(single), tmp_path / "rewritten.parquet", compression="zstd")
+    assert (tmp_path / "rewritten.parquet").read_bytes() == single.read_bytes()
     ds = load_pairs(tmp_path / "a", "train")  # all shards, one Dataset, in order
     assert len(ds) == read_pairs(tmp_path / "one", "train").num_rows
     assert ds["anchor"] == read_pairs(tmp_path / "one", "train")["anchor"].to_pylist()
@@ -178,6 +186,26 @@ def test_capped_state_is_deterministic_and_independent_of_row_order(third, tmp_p
     groups = {g["group_id"]: parse(g["relevant"]) for g in pq.read_table(tmp_path / "a" / "groups.parquet").to_pylist()}
     for row in read_pairs(tmp_path / "a", "train").to_pylist():
         assert m.relevant_subset(parse(row["anchor"])) == m.relevant_subset(parse(row["positive"])) == groups[row["group_id"]]
+
+
+@pytest.mark.parametrize("rows, expected", [
+    (0, [[0]]),                          # no rows: one empty shard
+    (20, [[4, 4, 2], [4, 4, 2]]),        # an exact multiple of shard_rows: no empty shard after it
+    (23, [[4, 4, 2], [4, 4, 2], [3]]),   # row groups start again in every shard
+])
+def test_shards_in_row_groups(tmp_path, rows, expected):
+    import pyarrow as pa
+
+    from tagbert.pairs import _Shards
+
+    out = _Shards(tmp_path, "train", [("group_id", pa.int64())], shard_rows=10, row_group_rows=4)
+    for start in range(0, rows, 3):  # appended in chunks that fit neither size
+        out.add({"group_id": list(range(start, min(rows, start + 3)))})
+    files = out.close()
+    assert files == [f"train-{i:05d}.parquet" for i in range(len(expected))]
+    metas = [pq.read_metadata(tmp_path / f) for f in files]
+    assert [[m.row_group(i).num_rows for i in range(m.num_row_groups)] or [0] for m in metas] == expected
+    assert sum((pq.read_table(tmp_path / f)["group_id"].to_pylist() for f in files), []) == list(range(rows))
 
 
 def test_group_index_finds_groups_and_nothing_else():
