@@ -20,6 +20,10 @@ class ConfigError(TagbertError):
     """A run config has unknown keys, wrong types or impossible values."""
 
 
+class ResourceError(TagbertError):
+    """A limit the user can raise (DuckDB's memory limit) was too small for the work."""
+
+
 def error_line(e: BaseException) -> str:
     """One line for an error a user can fix: a TagbertError's message; for an OSError the path
     and the reason (``X: permission denied``), never a multi-line library text."""

@@ -30,7 +30,7 @@ from pathlib import Path
 import pyarrow as pa
 
 from .checks import check_input_file
-from .errors import InputError
+from .errors import InputError, ResourceError
 from .io import atomic_path, expand_inputs
 from .tags import Tagset
 
@@ -272,7 +272,7 @@ def _duckdb_table(paths: list[Path], names: list[str], required: bool, **kw) -> 
         return ddb.count_tagsets(paths, SCHEMA.with_metadata(_metadata(names)), **kw)
     except ddb.NoTaggedObjects as e:
         raise InputError(f"{e.args[0]}: no tagged objects (no node, way or relation has a tag)") from None
-    except duckdb.Error:
+    except (duckdb.Error, ResourceError):
         if required:
             raise
         return None  # pyosmium reads it again and names the problem (or reads what DuckDB could not)

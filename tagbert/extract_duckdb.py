@@ -27,6 +27,8 @@ from pathlib import Path
 import pyarrow as pa
 import pyarrow.compute  # noqa: F401  (pa.compute in merge_files)
 
+from .errors import ResourceError
+
 __all__ = ["available", "extension_path", "count_tagsets", "merge_files", "DEFAULT_MEMORY_LIMIT", "DuckDBUnavailable", "NoTaggedObjects", "session"]
 
 DEFAULT_MEMORY_LIMIT = "2GB"
@@ -86,6 +88,9 @@ def session(*, threads: int | None = None, memory_limit: str = DEFAULT_MEMORY_LI
             if ext is not None:
                 con.execute(f"LOAD {_sql_string(ext)}")
             yield con
+        except duckdb.OutOfMemoryException as e:
+            raise ResourceError(f"DuckDB ran out of memory under memory_limit={memory_limit}, "
+                                f"threads={config['threads']}; give a larger --memory-limit or fewer --threads") from e
         finally:
             con.close()
     finally:

@@ -208,6 +208,14 @@ def test_shards_in_row_groups(tmp_path, rows, expected):
     assert sum((pq.read_table(tmp_path / f)["group_id"].to_pylist() for f in files), []) == list(range(rows))
 
 
+def test_a_memory_limit_too_small_for_the_sort_is_one_clear_error(tagsets, tmp_path):
+    from tagbert.errors import ResourceError
+
+    with pytest.raises(ResourceError, match=r"memory_limit=1MB, threads=1; give a larger --memory-limit"):
+        build_pairs(tagsets, tmp_path / "pairs", PairsConfig(), memory_limit="1MB", threads=1)
+    assert not (tmp_path / "pairs").exists()  # nothing half-written
+
+
 def test_group_index_finds_groups_and_nothing_else():
     m = KeyMatcher.default()
     rel = [m.relevant_subset(parse(t)).canonical for t in ("highway=primary", "highway=primary;lanes=2", "amenity=cafe")]
