@@ -23,7 +23,8 @@
 #   took a fifth of each step (perf, serial bernoulli sampling).
 # - train: the paper's symmetric loss, group-masked; batch 128 (mini-batch 32 so padding follows each
 #   mini-batch's own longest text), 1,200 steps with 5% warm-up: 2.1-2.4 s per step alone on this
-#   2-core machine, about 45 minutes (the shipped run took 65 minutes with the test suite beside it).
+#   2-core machine, about 45 minutes (the shipped run took 65 minutes with the test suite beside it;
+#   a second seed took 26 minutes alone). 2,000 steps were tried and not shipped (docs/results.md).
 data:
   inputs: [bundled:helsinki]
   out_dir: runs/base
