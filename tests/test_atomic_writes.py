@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -80,6 +81,19 @@ def patch_write_table(monkeypatch, crash: Crash) -> None:
             crash.truncate_and_raise(where)
 
     monkeypatch.setattr(pq, "write_table", write_table)
+
+
+def patch_shard_close(monkeypatch, crash: Crash) -> None:
+    """Crash when a pair shard (``train-00000.parquet``, ...) written by a ``ParquetWriter`` is
+    closed, counting shards only (the pairs build writes other Parquet files too)."""
+    real = pq.ParquetWriter.close
+
+    def close(self):
+        real(self)
+        if re.fullmatch(r"(train|validation)-\d{5}\.parquet", Path(str(self.where)).name) and crash.due():
+            crash.truncate_and_raise(self.where)
+
+    monkeypatch.setattr(pq.ParquetWriter, "close", close)
 
 
 def patch_write_text(monkeypatch, crash: Crash, name: str) -> None:
@@ -170,7 +184,7 @@ class Pairs(Writer):
         build_pairs(self.ctx["small_tagsets"][version], dest, PairsConfig(pairs_per_group=1, seed=version))
 
     def crash(self, mp, exc):
-        patch_write_table(mp, Crash(exc, at=self.at))
+        patch_shard_close(mp, Crash(exc, at=self.at))
 
     def read(self, dest):
         from tagbert.pairs import load_pairs
