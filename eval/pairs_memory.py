@@ -18,14 +18,13 @@ import threading
 import time
 from pathlib import Path
 
+from bench_loss_memory import _rss_mib  # eval/ is this script's folder, so it is on sys.path
+
 PHASES = ("_members_file", "_group_members", "_value_counts", "_iter_groups")
 
 
 def _rss_mb() -> int:
-    for line in open("/proc/self/status"):
-        if line.startswith("VmRSS:"):
-            return int(line.split()[1]) // 1024
-    return 0
+    return int(_rss_mib())
 
 
 def main() -> int:

@@ -531,8 +531,8 @@ class _Shards(_Chunks):
     fewer), so that at most one row group is held in memory. A shard of one row group is
     byte-identical to ``pq.write_table`` of its rows."""
 
-    def __init__(self, folder: Path, split: str, schema, shard_rows: int, row_group_rows: int | None = None):
-        super().__init__(schema, row_group_rows or shard_rows)
+    def __init__(self, folder: Path, split: str, schema, shard_rows: int, row_group_rows: int):
+        super().__init__(schema, row_group_rows)
         self.folder, self.split, self.files = folder, split, []
         self.shard_rows, self.writer, self.in_shard = shard_rows, None, 0
 
