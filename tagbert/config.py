@@ -172,7 +172,8 @@ class PairsConfig(_Checked):
 class DataConfig(_Checked):
     section = "data"
     rules = {"synthetic_tagsets": _AT_LEAST_0, "synthetic_irrelevant": _FRACTION,
-             "heldout_presets": _FRACTION_BELOW_1, "synthetic_irrelevant_max_tags": _AT_LEAST_1}
+             "heldout_presets": _FRACTION_BELOW_1, "synthetic_irrelevant_max_tags": _AT_LEAST_1,
+             "long_notes": _FRACTION}
 
     inputs: list[str] = field(default_factory=lambda: ["bundled"])
     """OSM files (.osm.pbf, .osm, .osm.bz2). ``bundled`` means the extracts shipped in the package."""
@@ -194,18 +195,37 @@ class DataConfig(_Checked):
     heldout_families: list[str] = field(default_factory=list)
     """Irrelevant-tag families (tagbert/irrelevant_tags.py FAMILIES) the generator never uses in
     this run, so that ``tagbert eval`` can measure invariance to keys the model never saw varied."""
+    family_weights: dict[str, float] = field(default_factory=dict)
+    """Weights that replace the irrelevant-tag generator's default for the families named (how
+    often a family is drawn, before each kind of element's affinity; tagbert/irrelevant_tags.py
+    _FAMILY_WEIGHT), e.g. ``{notes: 4}``. Empty: the defaults."""
+    long_notes: float = 0.0
+    """Share of generated ``note``/``fixme`` values written as 2-4 sentences (which name shops,
+    lanes, stops, as real notes do) instead of a short template: real long notes are free text
+    that must not count as tags."""
+    brand_with_name: bool = False
+    """When generated tags are cut to a maximum count, a kept ``brand`` keeps its ``name`` too
+    (a branded point of interest is named after its brand), so positives teach a name replaced
+    by a brand, not only a bare ``brand`` tag."""
     seed: int = 0
     """Seed of the synthetic corpus."""
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        if self.heldout_families:
+        if not isinstance(self.family_weights, dict):
+            raise ConfigError(f"data.family_weights must be a mapping of family to weight, got {self.family_weights!r}")
+        if self.heldout_families or self.family_weights:
             from .irrelevant_tags import FAMILIES
 
-            unknown = [f for f in self.heldout_families if f not in FAMILIES]
-            if unknown:
-                raise ConfigError(f"data.heldout_families: unknown family {unknown[0]!r} "
-                                  f"(known: {', '.join(sorted(FAMILIES))})")
+            for what, names in (("heldout_families", self.heldout_families),
+                                ("family_weights", list(self.family_weights or {}))):
+                unknown = [f for f in names if f not in FAMILIES]
+                if unknown:
+                    raise ConfigError(f"data.{what}: unknown family {unknown[0]!r} "
+                                      f"(known: {', '.join(sorted(FAMILIES))})")
+        for f, w in self.family_weights.items():
+            if isinstance(w, bool) or not isinstance(w, (int, float)) or w < 0:
+                raise ConfigError(f"data.family_weights.{f} must be a number >= 0, got {w!r}")
 
 
 @dataclass
@@ -337,6 +357,11 @@ def _coerce(value: Any, tp: Any, path: str) -> Any:
         if not isinstance(value, list):
             raise ConfigError(f"{path}: expected a list, got {value!r}")
         return [_coerce(v, item_tp, f"{path}[{i}]") for i, v in enumerate(value)]
+    if origin is dict:
+        key_tp, item_tp = typing.get_args(tp)
+        if not isinstance(value, dict):
+            raise ConfigError(f"{path}: expected a mapping, got {value!r}")
+        return {_coerce(k, key_tp, path): _coerce(v, item_tp, f"{path}.{k}") for k, v in value.items()}
     if tp is bool:
         if not isinstance(value, bool):
             raise ConfigError(f"{path}: expected true/false, got {value!r}")

@@ -41,7 +41,8 @@ def irrelevant_generator(cfg: DataConfig, matcher=None):
     """The irrelevant-tag generator of a run: every family except the run's held-out ones."""
     from .irrelevant_tags import IrrelevantTagGenerator
 
-    return IrrelevantTagGenerator(matcher, exclude_families=cfg.heldout_families)
+    return IrrelevantTagGenerator(matcher, exclude_families=cfg.heldout_families, family_weights=cfg.family_weights,
+                                  long_notes=cfg.long_notes, brand_with_name=cfg.brand_with_name)
 
 
 def pairs_generator(cfg, matcher=None):

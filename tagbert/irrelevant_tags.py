@@ -613,6 +613,52 @@ _TEXTS = {
     "zh": ("名称待确认|位置大概|需要实地核实|{y}年调查", "建于{y}年|小公园|观景台", "{p}纪念碑|{y}年立"),
     "ko": ("이름 확인 필요|위치 대략적|현장 확인 필요|{y}년 조사", "{y}년 건립|작은 공원", "{p} 기념비"),
 }
+# Long notes: sentences a mapper writes at length (joined 2-4 at a time by _Ctx.long_text). They
+# name meaningful things on purpose (a shop, lanes, a stop, construction): the words of a note
+# must not count as tags. Other languages write English.
+_LONG_NOTES = {
+    "en": ("The shop closed in {y} and the premises are empty.|Most of the stop positions on this route are still missing.|"
+           "Lanes were repainted in {y}, please check the turn lanes on site.|"
+           "At the time of mapping ({d}) the path was not visible on aerial imagery.|"
+           "The position is a rough estimate from a photo taken on {d}.|"
+           "Bus stop moved about 50 m north during the road works.|"
+           "Do not change this to highway=track without a survey.|The road is closed for construction until {z}.|"
+           "Speed limit signs say 40 but the municipal register still lists 30.|"
+           "Parking is for customers only, the barrier is open during opening hours.|"
+           "See the discussion in changeset {c} before editing.|"
+           "The building was demolished in {y}; a new one is being built.|"
+           "The footway continues under the bridge but the exact alignment is unknown.|"
+           "Opening hours copied from the sign at the door on {d}.|"
+           "This crossing has no traffic signals since {y}.|The name on the sign is different from the website.|"
+           "Imported outline, the entrances were added by hand.|Needs a proper survey in summer, covered by snow on {d}."),
+    "fi": ("Liike on lopettanut toimintansa vuonna {y}.|Pysäkki siirretty työmaan ajaksi noin 50 metriä pohjoiseen.|"
+           "Kaistat maalattiin uudelleen {y}, tarkista kääntymiskaistat paikan päällä.|"
+           "Polku ei erotu ilmakuvasta, sijainti on karkea arvio.|Tie on suljettu rakennustöiden vuoksi vuoteen {z} asti.|"
+           "Nopeusrajoitusmerkissä lukee 40, mutta kunnan rekisterissä 30.|"
+           "Pysäköinti vain asiakkaille, puomi on auki aukioloaikoina.|"
+           "Rakennus purettiin {y} ja tilalle rakennetaan uutta.|Katso keskustelu muutoskokoelmassa {c} ennen muokkausta.|"
+           "Aukioloajat kopioitu oven kyltistä {d}.|Kartoitettu talvella lumen alta, tarkistettava kesällä.|"
+           "Kyltissä oleva nimi poikkeaa verkkosivujen nimestä.|Kevyen liikenteen väylä jatkuu sillan alta."),
+    "de": ("Das Geschäft hat {y} geschlossen, die Räume stehen leer.|Die Haltestelle wurde während der Bauarbeiten verlegt.|"
+           "Fahrstreifen wurden {y} neu markiert, bitte Abbiegespuren vor Ort prüfen.|"
+           "Der Weg ist auf dem Luftbild nicht zu erkennen, Lage nur geschätzt.|"
+           "Straße wegen Bauarbeiten bis {z} gesperrt.|Auf dem Schild steht 40, im Register der Gemeinde 30.|"
+           "Parken nur für Kunden.|Bitte vor dem Bearbeiten die Diskussion im Changeset {c} lesen.|"
+           "Öffnungszeiten vom Türschild am {d} abgeschrieben.|Das Gebäude wurde {y} abgerissen."),
+    "fr": ("Le magasin a fermé en {y}, le local est vide.|L'arrêt a été déplacé pendant les travaux.|"
+           "Voies repeintes en {y}, vérifier les voies de tourne-à-gauche sur place.|"
+           "Le chemin n'est pas visible sur la photo aérienne, position approximative.|"
+           "Route fermée pour travaux jusqu'en {z}.|Horaires relevés sur la porte le {d}.|"
+           "Voir la discussion du groupe de modifications {c} avant de modifier."),
+    "es": ("La tienda cerró en {y} y el local está vacío.|La parada se trasladó durante las obras.|"
+           "Carriles repintados en {y}, comprobar en el terreno.|El camino no se ve en la imagen aérea, posición aproximada.|"
+           "Calle cerrada por obras hasta {z}.|Horario copiado del cartel de la puerta el {d}."),
+    "ru": ("Магазин закрылся в {y} году, помещение пустует.|Остановку перенесли на время ремонта дороги.|"
+           "Разметку полос обновили в {y} году, проверить на месте.|Тропа не видна на снимках, положение приблизительное.|"
+           "Дорога закрыта на ремонт до {z} года.|Часы работы переписаны с таблички {d}."),
+    "pl": ("Sklep zamknięto w {y} roku.|Przystanek przeniesiony na czas budowy.|"
+           "Ścieżka nie jest widoczna na zdjęciach lotniczych, położenie przybliżone.|Droga zamknięta do {z} roku."),
+}
 _NAME_LANGS_LATIN = ("de", "fr", "es", "it", "pl", "pt", "nl", "fi", "sv", "cs")  # name:xx = Latin form
 
 # -- other vocabularies ---------------------------------------------------------------------------
@@ -952,6 +998,7 @@ class _Ctx:
         self.locale = _LOCALES[country]
         self.lang = _LANGS[rng.choice(self.locale.langs)]
         self.branded = branded  # a brand bundle is coming: the element is named after the brand
+        self.long_notes = 0.0  # share of notes written at length (IrrelevantTagGenerator long_notes)
         self._memo: dict[str, object] = {}
 
     def p(self, prob: float) -> bool:
@@ -1027,6 +1074,15 @@ class _Ctx:
             latin = (self.brand() if self.branded else self.primary())[1]
             return f"{_slug(latin, self.rng.choice(('', '', '-')))}.{self.rng.choice(self.locale.tlds)}"
         return self._once("domain", make)
+
+    def long_text(self) -> str:
+        """A note of 2-4 sentences in the element's language (else English), as mappers write
+        when a short template will not do."""
+        texts = _LONG_NOTES.get(self.lang.code, _LONG_NOTES["en"]) if self.p(0.7) else _LONG_NOTES["en"]
+        sentences = texts.split("|")
+        picked = self.rng.sample(sentences, min(len(sentences), self.rng.randint(2, 4)))
+        lang = self.lang if texts is not _LONG_NOTES["en"] else _LANGS["en"]
+        return " ".join(lang.fill(self.rng, t, t)[0] for t in picked)
 
     def text(self, which: int) -> str:
         """A note (0), description (1) or inscription (2) in the element's language, else English."""
@@ -1368,7 +1424,7 @@ def _notes(ctx: _Ctx) -> Tags:
             f"{rng.choice(_NOTE_ASPECTS)}:note": 0.12, f"fixme:{rng.choice(_FIXME_ASPECTS)}": 0.04,
             f"FIXME:{rng.choice(_FIXME_ASPECTS)}": 0.03}
     chosen = dict.fromkeys(_weighted(rng, keys) for _ in range(rng.choice((1, 1, 1, 2))))
-    return [(key, ctx.text(0)) for key in chosen]
+    return [(key, ctx.long_text() if ctx.long_notes and ctx.p(ctx.long_notes) else ctx.text(0)) for key in chosen]
 
 
 def _survey(ctx: _Ctx) -> Tags:
@@ -1615,13 +1671,27 @@ class IrrelevantTagGenerator:
 
     ``matcher`` decides what is irrelevant (default ``KeyMatcher.default()``): generated keys it
     calls relevant are dropped. ``exclude_families`` are never generated, and no generated key
-    matches one of their patterns."""
+    matches one of their patterns. ``family_weights`` replace the default weight of the families
+    named (how often ``sample`` picks them, before each kind's affinity). ``long_notes`` is the
+    share of notes written as several sentences instead of a short template. With
+    ``brand_with_name``, a ``sample`` cut to ``max_tags`` that keeps a brand also keeps the name the
+    bundle gave (a branded point of interest is named after its brand). The defaults generate
+    what earlier versions did, byte for byte."""
 
-    def __init__(self, matcher: KeyMatcher | None = None, *, exclude_families: Iterable[str] = ()):
+    def __init__(self, matcher: KeyMatcher | None = None, *, exclude_families: Iterable[str] = (),
+                 family_weights: Mapping[str, float] | None = None, long_notes: float = 0.0,
+                 brand_with_name: bool = False):
         excluded = tuple(dict.fromkeys(exclude_families))
-        unknown = [f for f in excluded if f not in FAMILIES]
+        unknown = [f for f in (*excluded, *(family_weights or {})) if f not in FAMILIES]
         if unknown:
             raise ValueError(f"unknown irrelevant-tag families {unknown}; known: {', '.join(FAMILIES)}")
+        bad = {f: w for f, w in (family_weights or {}).items() if not w >= 0}
+        if bad:
+            raise ValueError(f"family weights must be at least 0, got {bad}")
+        if not 0.0 <= long_notes <= 1.0:
+            raise ValueError(f"long_notes must be a share in [0, 1], got {long_notes}")
+        self.base_weights = {**_FAMILY_WEIGHT, **(family_weights or {})}
+        self.long_notes, self.brand_with_name = float(long_notes), bool(brand_with_name)
         self.matcher = matcher or KeyMatcher.default()
         self.excluded = excluded
         self.families: tuple[str, ...] = tuple(f for f in FAMILIES if f not in excluded)
@@ -1637,7 +1707,7 @@ class IrrelevantTagGenerator:
         affinity = _AFFINITY.get(kind)
         weights = {}
         for f in self.families:
-            w = _FAMILY_WEIGHT[f] * (affinity.get(f, _RARE) if affinity else 1.0)
+            w = self.base_weights[f] * (affinity.get(f, _RARE) if affinity else 1.0)
             countries = _family_countries(f)
             if hint and countries:  # US-looking data gets US imports, but not only US data
                 w *= 3.0 if hint in countries else 0.3
@@ -1668,7 +1738,9 @@ class IrrelevantTagGenerator:
         base = base or {}
         hint = _country_hint(base)
         country = _country_for(family, _kind(base), rng, hint) or self._random_country(rng, hint)
-        return self._keep(_BUNDLES[family](_Ctx(rng, base, country)))
+        ctx = _Ctx(rng, base, country)
+        ctx.long_notes = self.long_notes
+        return self._keep(_BUNDLES[family](ctx))
 
     def sample(self, rng: random.Random, base: Mapping[str, str] | None = None, *, max_families: int = 3,
                max_tags: int | None = None) -> Tags:
@@ -1696,8 +1768,13 @@ class IrrelevantTagGenerator:
                 country = _country_for(family, kind, rng, hint)
             picked.append(family)
         ctx = _Ctx(rng, base, country or self._random_country(rng, hint), branded="brand" in picked, kind=kind)
+        ctx.long_notes = self.long_notes
         tags = self._keep([tag for family in picked for tag in _BUNDLES[family](ctx)])
         if max_tags is not None and len(tags) > max_tags:
-            keep = sorted(rng.sample(range(len(tags)), rng.randint(1, max_tags)))
-            tags = [tags[i] for i in keep]
+            keep = set(rng.sample(range(len(tags)), rng.randint(1, max_tags)))
+            if self.brand_with_name:  # the brand's name comes with it (one tag over max_tags at most)
+                keys = [k for k, _ in tags]
+                if "brand" in keys and "name" in keys and keys.index("brand") in keep:
+                    keep.add(keys.index("name"))
+            tags = [tags[i] for i in sorted(keep)]
         return tags
