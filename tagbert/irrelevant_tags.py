@@ -1711,7 +1711,8 @@ class IrrelevantTagGenerator:
             countries = _family_countries(f)
             if hint and countries:  # US-looking data gets US imports, but not only US data
                 w *= 3.0 if hint in countries else 0.3
-            weights[f] = w
+            if w > 0:  # a family weighted 0 is never drawn (family_tags still writes it on request)
+                weights[f] = w
         self._weights[(kind, hint)] = weights
         return weights
 

@@ -37,3 +37,21 @@ def test_training_on_hard_negatives_needs_pairs_with_them():
 @pytest.mark.parametrize("config", sorted(p.name for p in CONFIGS.glob("*.yaml")))
 def test_every_shipped_config_passes_its_checks(config):
     assert isinstance(load_config(CONFIGS / config), RunConfig)
+
+
+def test_generator_options_reach_the_generator():
+    from tagbert.corpus import irrelevant_generator
+
+    cfg = load_config(CONFIGS / "base.yaml", ["data.family_weights.notes=5", "data.long_notes=0.5",
+                                              "data.brand_with_name=true"])
+    gen = irrelevant_generator(cfg.data)
+    assert gen.base_weights["notes"] == 5.0 and gen.base_weights["brand"] < 5
+    assert gen.long_notes == 0.5 and gen.brand_with_name
+    assert gen.excluded == tuple(cfg.data.heldout_families)
+    for overrides, message in ((["data.family_weights.atlantis=1"], "data.family_weights: unknown family 'atlantis'"),
+                               (["data.family_weights.notes=-1"], "data.family_weights.notes must be a number >= 0"),
+                               (["data.family_weights=3"], "data.family_weights: expected a mapping"),
+                               (["data.family_weights.notes=yes"], "data.family_weights.notes: expected a number"),
+                               (["data.long_notes=2"], r"data.long_notes: must be in \[0, 1\]")):
+        with pytest.raises(ConfigError, match=message):
+            load_config(CONFIGS / "base.yaml", overrides)

@@ -257,3 +257,99 @@ def test_formats_of_other_families(bundles):
     rule = rf"({day}(-{day})? (\d\d:\d\d-\d\d:\d\d(,\d\d:\d\d-\d\d:\d\d)?|off)|PH off)"
     hours = values["opening_hours"]
     assert hours and all(v in ("24/7", "sunrise-sunset") or re.fullmatch(rf"{rule}(; {rule})*", v) for v in hours)
+
+
+# -- options: family weights, long notes, brand with its name ---------------------------------------
+_DEFAULT_DIGEST = """
+import hashlib, random
+from tagbert.irrelevant_tags import IrrelevantTagGenerator
+gen, h = IrrelevantTagGenerator(exclude_families=["uk"]), hashlib.sha256()
+for s in range(200):
+    for base in (None, {"highway": "residential"}, {"amenity": "cafe", "name": "Kahvila"}, {"building": "yes"}, {"landuse": "grass"}):
+        h.update(repr(gen.sample(random.Random(s), base, max_tags=4)).encode())
+        h.update(repr(gen.family_tags("notes", random.Random(s), base)).encode())
+print(h.hexdigest())
+"""
+
+
+def test_default_output_is_what_it_was_before_the_options():
+    """The digest was computed with the generator of commit 4fa7096, before family weights, long
+    notes and brand_with_name existed: runs with the default options keep their bytes."""
+    out = subprocess.run([sys.executable, "-c", _DEFAULT_DIGEST], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "ff6d579014c225315081cdd2e36a1f3e89bf611341a532926b348459ddda0a20"
+
+
+def _share(gen, base, test, n=1500, **kw):
+    return sum(bool(test(gen.sample(random.Random(s), base, **kw))) for s in range(n)) / n
+
+
+def _has_tiger(tags):
+    return any(k.startswith("tiger:") for k, _ in tags)
+
+
+def test_family_weights_change_how_often_a_family_is_drawn():
+    road = Tagset({"highway": "residential"})
+    default = _share(IrrelevantTagGenerator(), road, _has_tiger)
+    assert default > 0.05
+    assert _share(IrrelevantTagGenerator(family_weights={"tiger": 30}), road, _has_tiger) > 2 * default
+    assert _share(IrrelevantTagGenerator(family_weights={"tiger": 0}), road, _has_tiger) == 0
+    # everything weighted 0: nothing to draw, an empty sample rather than an error
+    nothing = IrrelevantTagGenerator(family_weights=dict.fromkeys(FAMILIES, 0))
+    assert nothing.sample(random.Random(0), road) == []
+    assert nothing.family_tags("tiger", random.Random(0), road)  # asked for by name, still written
+    with pytest.raises(ValueError, match="unknown irrelevant-tag families"):
+        IrrelevantTagGenerator(family_weights={"atlantis": 1})
+    with pytest.raises(ValueError, match="at least 0"):
+        IrrelevantTagGenerator(family_weights={"tiger": -1})
+
+
+def _note_values(gen, n=400):
+    out = []
+    for s in range(n):
+        for k, v in gen.family_tags("notes", random.Random(s), base(s)):
+            out.append(v)
+    return out
+
+
+def test_long_notes_are_several_sentences_on_one_line():
+    short = _note_values(IrrelevantTagGenerator())
+    long_ = _note_values(IrrelevantTagGenerator(long_notes=1.0))
+    half = _note_values(IrrelevantTagGenerator(long_notes=0.5))
+
+    def sentences(v):
+        return len(re.findall(r"[.!?](?:\s|$)", v))
+    assert max(len(v) for v in short) < 60 and all(sentences(v) <= 1 for v in short)
+    assert all(sentences(v) >= 2 for v in long_), [v for v in long_ if sentences(v) < 2][:3]
+    assert sum(len(v) for v in long_) / len(long_) > 3 * sum(len(v) for v in short) / len(short)
+    assert 0.3 < sum(sentences(v) >= 2 for v in half) / len(half) < 0.7
+    assert all("\n" not in v and v == v.strip() and "{" not in v for v in long_)
+    assert len(set(long_)) > 0.9 * len(long_)  # sentences are combined and their fields filled
+    # in the element's language most often: Finnish notes on Finnish elements
+    fi = [v for s in range(300) for k, v in IrrelevantTagGenerator(long_notes=1.0).family_tags(
+        "notes", random.Random(s), Tagset({"addr:country": "FI", "landuse": "grass"}))]
+    assert sum(any(w in v for w in ("on ", "ja ", "vuonna", "tarkista")) for v in fi) > 0.3 * len(fi)
+    # every generated note is still a valid, irrelevant tag
+    gen = IrrelevantTagGenerator(long_notes=1.0)
+    for s in range(200):
+        tags = gen.sample(random.Random(s), base(s))
+        assert parse(serialize(Tagset(tags))) == Tagset(tags)
+    with pytest.raises(ValueError, match="long_notes"):
+        IrrelevantTagGenerator(long_notes=1.5)
+
+
+def test_brand_with_name_keeps_the_name_a_cut_sample_would_lose():
+    poi = Tagset({"shop": "art", "name": "Galleria"})
+
+    def split(tags):  # the bundle's brand kept, its name cut off
+        keys = dict(tags)
+        return "brand" in keys and "name" not in keys
+    gens = (IrrelevantTagGenerator(family_weights={"brand": 50}),
+            IrrelevantTagGenerator(family_weights={"brand": 50}, brand_with_name=True))
+    assert _share(gens[0], poi, split, max_tags=1) > 0.2  # every brand kept alone
+    assert _share(gens[1], poi, split, max_tags=1) < 0.05  # a brand bundle without a name (8% of them)
+    for s in range(300):
+        tags = gens[1].sample(random.Random(s), poi, max_tags=2)
+        assert len(tags) <= 3
+    # without a cut, the option changes nothing
+    assert ([gens[0].sample(random.Random(s), poi) for s in range(100)]
+            == [gens[1].sample(random.Random(s), poi) for s in range(100)])
