@@ -19,7 +19,7 @@
 #   vary most. Word values (`highway=primary`) stay key + value tokens. 15-30% fewer tokens.
 # - model: 2 layers of 144: at a fixed CPU budget more steps helped more than depth (configs/cpu.yaml),
 #   and inference stays far above 10x MiniLM; max_seq_length 96 truncates 0.1% of the synthetic and
-#   7.3% of the real Helsinki tagsets (128 tokens: 0.0% and 2.4%; tried, not shipped: docs/results.md).
+#   7.3% of the real Helsinki tagsets (128 tokens: under 0.01% and 2.4%; tried, not shipped: docs/results.md).
 #   No dropout: training sees a fraction of one epoch, and on this CPU dropout's random masks
 #   took a fifth of each step (perf, serial bernoulli sampling).
 # - train: the paper's symmetric loss, group-masked; batch 128 (mini-batch 32 so padding follows each
