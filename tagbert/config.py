@@ -218,7 +218,7 @@ class DataConfig(_Checked):
             from .irrelevant_tags import FAMILIES
 
             for what, names in (("heldout_families", self.heldout_families),
-                                ("family_weights", list(self.family_weights or {}))):
+                                ("family_weights", list(self.family_weights))):
                 unknown = [f for f in names if f not in FAMILIES]
                 if unknown:
                     raise ConfigError(f"data.{what}: unknown family {unknown[0]!r} "

@@ -993,12 +993,12 @@ class _Ctx:
     ``website`` agree, or ``tiger:name_base`` is the road's ``name``."""
 
     def __init__(self, rng: random.Random, base: Mapping[str, str], country: str, branded: bool = False,
-                 kind: str | None = None):
+                 kind: str | None = None, long_notes: float = 0.0):
         self.rng, self.base, self.kind = rng, base, kind or _kind(base)
         self.locale = _LOCALES[country]
         self.lang = _LANGS[rng.choice(self.locale.langs)]
         self.branded = branded  # a brand bundle is coming: the element is named after the brand
-        self.long_notes = 0.0  # share of notes written at length (IrrelevantTagGenerator long_notes)
+        self.long_notes = long_notes  # share of notes written at length (IrrelevantTagGenerator long_notes)
         self._memo: dict[str, object] = {}
 
     def p(self, prob: float) -> bool:
@@ -1081,8 +1081,7 @@ class _Ctx:
         texts = _LONG_NOTES.get(self.lang.code, _LONG_NOTES["en"]) if self.p(0.7) else _LONG_NOTES["en"]
         sentences = texts.split("|")
         picked = self.rng.sample(sentences, min(len(sentences), self.rng.randint(2, 4)))
-        lang = self.lang if texts is not _LONG_NOTES["en"] else _LANGS["en"]
-        return " ".join(lang.fill(self.rng, t, t)[0] for t in picked)
+        return " ".join(self.lang.fill(self.rng, t, t)[0] for t in picked)  # dates and numbers only
 
     def text(self, which: int) -> str:
         """A note (0), description (1) or inscription (2) in the element's language, else English."""
@@ -1739,9 +1738,7 @@ class IrrelevantTagGenerator:
         base = base or {}
         hint = _country_hint(base)
         country = _country_for(family, _kind(base), rng, hint) or self._random_country(rng, hint)
-        ctx = _Ctx(rng, base, country)
-        ctx.long_notes = self.long_notes
-        return self._keep(_BUNDLES[family](ctx))
+        return self._keep(_BUNDLES[family](_Ctx(rng, base, country, long_notes=self.long_notes)))
 
     def sample(self, rng: random.Random, base: Mapping[str, str] | None = None, *, max_families: int = 3,
                max_tags: int | None = None) -> Tags:
@@ -1768,8 +1765,8 @@ class IrrelevantTagGenerator:
             if countries and not country:
                 country = _country_for(family, kind, rng, hint)
             picked.append(family)
-        ctx = _Ctx(rng, base, country or self._random_country(rng, hint), branded="brand" in picked, kind=kind)
-        ctx.long_notes = self.long_notes
+        ctx = _Ctx(rng, base, country or self._random_country(rng, hint), branded="brand" in picked, kind=kind,
+                   long_notes=self.long_notes)
         tags = self._keep([tag for family in picked for tag in _BUNDLES[family](ctx)])
         if max_tags is not None and len(tags) > max_tags:
             keep = set(rng.sample(range(len(tags)), rng.randint(1, max_tags)))
