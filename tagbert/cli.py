@@ -77,7 +77,7 @@ def cmd_pairs(args) -> int:
     cfg = _config(args, {"pairs.pairs_per_group": args.pairs_per_group, "pairs.val_fraction": args.val_fraction,
                          "pairs.seed": args.seed, "pairs.hard_negatives": True if args.hard_negatives else None})
     check_output_folder(args.output)
-    matcher = KeyMatcher.from_config(cfg.relevance)
+    matcher = KeyMatcher.of_run(cfg)
     report = build_pairs(args.tagsets, args.output, cfg.pairs, matcher, generator=pairs_generator(cfg, matcher),
                          memory_limit=args.memory_limit, temp_directory=args.temp_dir)
     print(json.dumps(report, indent=2))

@@ -173,7 +173,7 @@ class DataConfig(_Checked):
     section = "data"
     rules = {"synthetic_tagsets": _AT_LEAST_0, "synthetic_irrelevant": _FRACTION,
              "heldout_presets": _FRACTION_BELOW_1, "synthetic_irrelevant_max_tags": _AT_LEAST_1,
-             "long_notes": _FRACTION}
+             "long_notes": _FRACTION, "coined_imports": _AT_LEAST_0}
 
     inputs: list[str] = field(default_factory=lambda: ["bundled"])
     """OSM files (.osm.pbf, .osm, .osm.bz2). ``bundled`` means the extracts shipped in the package."""
@@ -207,6 +207,12 @@ class DataConfig(_Checked):
     """When generated tags are cut to a maximum count, a kept ``brand`` keeps its ``name`` too
     (a branded point of interest is named after its brand), so positives teach a name replaced
     by a brand, not only a bare ``brand`` tag."""
+    coined_imports: int = 0
+    """Invented import databases (tagbert/coined_imports.py) the irrelevant-tag generator also
+    draws, as the family ``coined_imports``; their namespaces join the run's irrelevant patterns.
+    The list names a few dozen import databases and the world has hundreds: a model that saw many
+    namespaces varied learns what an import tag looks like, not only the keys it was shown.
+    0: none (the generator's output is as before)."""
     seed: int = 0
     """Seed of the synthetic corpus."""
 
@@ -215,14 +221,16 @@ class DataConfig(_Checked):
         if not isinstance(self.family_weights, dict):
             raise ConfigError(f"data.family_weights must be a mapping of family to weight, got {self.family_weights!r}")
         if self.heldout_families or self.family_weights:
+            from .coined_imports import FAMILY as COINED
             from .irrelevant_tags import FAMILIES
 
+            known = {*FAMILIES, COINED} if self.coined_imports else set(FAMILIES)
             for what, names in (("heldout_families", self.heldout_families),
                                 ("family_weights", list(self.family_weights))):
-                unknown = [f for f in names if f not in FAMILIES]
+                unknown = [f for f in names if f not in known]
                 if unknown:
                     raise ConfigError(f"data.{what}: unknown family {unknown[0]!r} "
-                                      f"(known: {', '.join(sorted(FAMILIES))})")
+                                      f"(known: {', '.join(sorted(known))})")
         for f, w in self.family_weights.items():
             if isinstance(w, bool) or not isinstance(w, (int, float)) or w < 0:
                 raise ConfigError(f"data.family_weights.{f} must be a number >= 0, got {w!r}")

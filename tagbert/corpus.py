@@ -42,7 +42,8 @@ def irrelevant_generator(cfg: DataConfig, matcher=None):
     from .irrelevant_tags import IrrelevantTagGenerator
 
     return IrrelevantTagGenerator(matcher, exclude_families=cfg.heldout_families, family_weights=cfg.family_weights,
-                                  long_notes=cfg.long_notes, brand_with_name=cfg.brand_with_name)
+                                  long_notes=cfg.long_notes, brand_with_name=cfg.brand_with_name,
+                                  coined_imports=cfg.coined_imports)
 
 
 def pairs_generator(cfg, matcher=None):

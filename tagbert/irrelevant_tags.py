@@ -101,6 +101,9 @@ _FAMILY_WEIGHT = {
     "europe_imports": 1.5, "us_local_imports": 1, "nhd": 1, "nz": 1, "japan": 1, "gnis": 0.7,
     "uk": 0.3, "gns": 0.3,
 }
+# Invented import databases (tagbert/coined_imports.py, off unless asked for): as common as TIGER,
+# on every kind of element alike (each one stands for a database of its own kind).
+_COINED_WEIGHT = 6.0
 # Affinity of a family for a kind of element (multiplies the weight); unlisted pairs get _RARE,
 # the "any family anywhere, rarely" share. Elements of unknown kind weigh all families evenly.
 _RARE = 0.1
@@ -1679,23 +1682,39 @@ class IrrelevantTagGenerator:
 
     def __init__(self, matcher: KeyMatcher | None = None, *, exclude_families: Iterable[str] = (),
                  family_weights: Mapping[str, float] | None = None, long_notes: float = 0.0,
-                 brand_with_name: bool = False):
+                 brand_with_name: bool = False, coined_imports: int = 0):
+        from .coined_imports import FAMILY as COINED
+
         excluded = tuple(dict.fromkeys(exclude_families))
-        unknown = [f for f in (*excluded, *(family_weights or {})) if f not in FAMILIES]
+        known = (*FAMILIES, COINED) if coined_imports else tuple(FAMILIES)
+        unknown = [f for f in (*excluded, *(family_weights or {})) if f not in known]
         if unknown:
-            raise ValueError(f"unknown irrelevant-tag families {unknown}; known: {', '.join(FAMILIES)}")
+            raise ValueError(f"unknown irrelevant-tag families {unknown}; known: {', '.join(known)}")
         bad = {f: w for f, w in (family_weights or {}).items() if not w >= 0}
         if bad:
             raise ValueError(f"family weights must be at least 0, got {bad}")
         if not 0.0 <= long_notes <= 1.0:
             raise ValueError(f"long_notes must be a share in [0, 1], got {long_notes}")
-        self.base_weights = {**_FAMILY_WEIGHT, **(family_weights or {})}
+        if isinstance(coined_imports, bool) or not isinstance(coined_imports, int) or coined_imports < 0:
+            raise ValueError(f"coined_imports must be a count >= 0, got {coined_imports!r}")
+        self.base_weights = {**_FAMILY_WEIGHT, **({COINED: _COINED_WEIGHT} if coined_imports else {}),
+                             **(family_weights or {})}
         self.long_notes, self.brand_with_name = float(long_notes), bool(brand_with_name)
         self.matcher = matcher or KeyMatcher.default()
         self.excluded = excluded
-        self.families: tuple[str, ...] = tuple(f for f in FAMILIES if f not in excluded)
-        self._excluded_keys = _Patterns.build(p for f in excluded for p in FAMILIES[f])
+        self.families: tuple[str, ...] = tuple(f for f in known if f not in excluded)
+        self._excluded_keys = _Patterns.build(p for f in excluded if f in FAMILIES for p in FAMILIES[f])
         self._weights: dict[tuple[str, str | None], dict[str, float]] = {}
+        self.coined: tuple = ()
+        if coined_imports and COINED in self.families:
+            from .coined_imports import coined_databases
+
+            self.coined = coined_databases(coined_imports)
+            missed = [db.namespace for db in self.coined if not self.matcher.is_irrelevant(db.fields[0].key)]
+            if missed:
+                raise ValueError(f"{len(missed)} invented import namespaces ({missed[0]}:* ...) are relevant to the "
+                                 "matcher: build it from the run's patterns (tagbert.corpus.run_matcher), which "
+                                 "add coined_patterns(count)")
 
     def _family_weights(self, kind: str, hint: str | None) -> dict[str, float]:
         """Each family's weight for an element of ``kind`` in the country ``hint`` (read-only;
@@ -1706,7 +1725,7 @@ class IrrelevantTagGenerator:
         affinity = _AFFINITY.get(kind)
         weights = {}
         for f in self.families:
-            w = self.base_weights[f] * (affinity.get(f, _RARE) if affinity else 1.0)
+            w = self.base_weights[f] * (affinity.get(f, _RARE) if affinity and f in FAMILIES else 1.0)
             countries = _family_countries(f)
             if hint and countries:  # US-looking data gets US imports, but not only US data
                 w *= 3.0 if hint in countries else 0.3
@@ -1738,7 +1757,12 @@ class IrrelevantTagGenerator:
         base = base or {}
         hint = _country_hint(base)
         country = _country_for(family, _kind(base), rng, hint) or self._random_country(rng, hint)
-        return self._keep(_BUNDLES[family](_Ctx(rng, base, country, long_notes=self.long_notes)))
+        return self._keep(self._bundle(family, _Ctx(rng, base, country, long_notes=self.long_notes)))
+
+    def _bundle(self, family: str, ctx: _Ctx) -> Tags:
+        if family in _BUNDLES:
+            return _BUNDLES[family](ctx)
+        return ctx.rng.choice(self.coined).tags(ctx.rng)  # coined_imports: one record of one database
 
     def sample(self, rng: random.Random, base: Mapping[str, str] | None = None, *, max_families: int = 3,
                max_tags: int | None = None) -> Tags:
@@ -1767,7 +1791,7 @@ class IrrelevantTagGenerator:
             picked.append(family)
         ctx = _Ctx(rng, base, country or self._random_country(rng, hint), branded="brand" in picked, kind=kind,
                    long_notes=self.long_notes)
-        tags = self._keep([tag for family in picked for tag in _BUNDLES[family](ctx)])
+        tags = self._keep([tag for family in picked for tag in self._bundle(family, ctx)])
         if max_tags is not None and len(tags) > max_tags:
             keep = set(rng.sample(range(len(tags)), rng.randint(1, max_tags)))
             if self.brand_with_name:  # the brand's name comes with it (one tag over max_tags at most)

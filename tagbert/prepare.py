@@ -46,7 +46,7 @@ def prepare(cfg: RunConfig, *, progress: bool = True) -> PrepareSummary:
     run = RunFolder.of(cfg)
     run.root.mkdir(parents=True, exist_ok=True)
     save_config(cfg, run.prepare_config)
-    matcher = KeyMatcher.from_config(cfg.relevance)
+    matcher = KeyMatcher.of_run(cfg)
     run.record_relevance(cfg)
     ex = write_corpus(cfg.data, run.tagsets, matcher=matcher, progress=progress)
     tok = train_tokenizer(run.tagsets, run.tokenizer, cfg.tokenizer, progress=progress)

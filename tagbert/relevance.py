@@ -98,6 +98,19 @@ def relevance_patterns(cfg) -> list[str]:
     return read_pattern_file(cfg.file) + list(cfg.extra) + ["!" + k for k in cfg.keep]
 
 
+def run_relevance_patterns(cfg) -> list[str]:
+    """The key patterns of a RunConfig: :func:`relevance_patterns` of ``cfg.relevance``, plus
+    ``namespace:*`` for each invented import database of ``cfg.data.coined_imports``
+    (tagbert/coined_imports.py), which the run's generator writes as irrelevant tags."""
+    patterns = relevance_patterns(cfg.relevance)
+    count = getattr(getattr(cfg, "data", None), "coined_imports", 0)
+    if count:
+        from .coined_imports import coined_patterns
+
+        patterns += coined_patterns(count)
+    return patterns
+
+
 @dataclass(frozen=True)
 class KeyMatcher:
     """Decides for each key whether it is irrelevant. Build with ``KeyMatcher.default()`` or
@@ -124,6 +137,11 @@ class KeyMatcher:
     def from_config(cls, cfg) -> "KeyMatcher":
         """``cfg`` is a RelevanceConfig (see :func:`relevance_patterns`)."""
         return cls.from_patterns(relevance_patterns(cfg))
+
+    @classmethod
+    def of_run(cls, cfg) -> "KeyMatcher":
+        """The matcher of a RunConfig (see :func:`run_relevance_patterns`)."""
+        return cls.from_patterns(run_relevance_patterns(cfg))
 
     def is_irrelevant(self, key: str) -> bool:
         known = self._memo.get(key)

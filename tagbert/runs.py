@@ -90,13 +90,14 @@ class RunFolder:
 
     # -- what prepare records, what training and evaluation need ---------------------------------
     def record_relevance(self, cfg) -> None:
-        """Write the effective key patterns of ``cfg.relevance`` (the list file, ``extra`` and
-        ``keep`` as ``!`` exceptions), so the run keeps its meaning of "relevant"."""
+        """Write the effective key patterns of RunConfig ``cfg`` (the list file, ``extra`` and
+        ``keep`` as ``!`` exceptions, the invented import namespaces of ``data.coined_imports``),
+        so the run keeps its meaning of "relevant"."""
         from .io import write_text
-        from .relevance import relevance_patterns
+        from .relevance import run_relevance_patterns
 
         header = "# irrelevant-key patterns this run was prepared with (tagbert prepare); '!' = always relevant\n"
-        write_text(self.relevance, header + "".join(p + "\n" for p in relevance_patterns(cfg.relevance)))
+        write_text(self.relevance, header + "".join(p + "\n" for p in run_relevance_patterns(cfg)))
 
     def matcher(self):
         """The relevance definition the run was prepared with: its ``relevance.txt``; for a run
@@ -107,7 +108,7 @@ class RunFolder:
         if self.relevance.is_file():
             return KeyMatcher.from_patterns(read_pattern_file(self.relevance))
         if self.prepare_config.is_file():
-            return KeyMatcher.from_config(load_config(self.prepare_config).relevance)
+            return KeyMatcher.of_run(load_config(self.prepare_config))
         return KeyMatcher.default()
 
     def require_prepared(self) -> None:

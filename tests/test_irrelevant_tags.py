@@ -9,9 +9,12 @@ import re
 import subprocess
 import sys
 import unicodedata
+from pathlib import Path
 
 import pytest
 
+from tagbert.config import load_config
+from tagbert.errors import ConfigError
 from tagbert.irrelevant_tags import FAMILIES, GENERALISATION_HOLDOUT, IrrelevantTagGenerator
 from tagbert.relevance import KeyMatcher, _Patterns, read_pattern_file
 from tagbert.tags import Tagset, parse, serialize
@@ -21,6 +24,7 @@ BASES = [None, {"highway": "residential"}, {"highway": "primary", "bridge": "yes
          {"natural": "water"}, {"place": "village"}, {"landuse": "forest"}, {"type": "route", "route": "bus"},
          {"historic": "memorial"}, {"amenity": "post_box"}, {"addr:country": "US", "building": "house"}]
 SEEDS = range(60)
+CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 
 
 def base(i: int) -> Tagset | None:
@@ -353,3 +357,68 @@ def test_brand_with_name_keeps_the_name_a_cut_sample_would_lose():
     # without a cut, the option changes nothing
     assert ([gens[0].sample(random.Random(s), poi) for s in range(100)]
             == [gens[1].sample(random.Random(s), poi) for s in range(100)])
+
+
+# -- invented import databases (tagbert/coined_imports.py) -------------------------------------------
+def test_coined_databases_are_stable_new_and_varied():
+    from tagbert.coined_imports import _reserved, coined_databases, coined_patterns
+
+    dbs = coined_databases(300)
+    assert coined_databases(40) == dbs[:40]  # database i does not depend on the count asked for
+    names = [db.namespace for db in dbs]
+    assert len({n.lower() for n in names}) == len(names)
+    reserved = _reserved()
+    # no namespace is the first part of a preset key, a list pattern or a family (held-out ones too)
+    assert {"highway", "lanes", "addr", "tiger", "gnis", "naptan", "fhrs", "canvec", "statscan"} <= reserved
+    assert not {n.lower() for n in names} & reserved
+    assert coined_patterns(3) == [f"{n}:*" for n in names[:3]]
+    # spelt and filled like different databases: several key styles, and ids of several widths
+    rng = random.Random(0)
+    records = [db.tags(rng) for db in dbs]
+    assert all(tags and tags[0][0] == db.fields[0].key for db, tags in zip(dbs, records))
+    fields = [k.split(":", 1)[1] for tags in records for k, _ in tags]
+    assert any(f.isupper() for f in fields) and any("_" in f and f.islower() for f in fields)
+    assert any(re.search(r"[a-z][A-Z]", f) for f in fields)
+    widths = {len(v.lstrip("-")) for tags in records for v in [tags[0][1]] if v.lstrip("-").isdigit()}
+    assert len(widths) >= 5
+    for tags in records:
+        assert parse(serialize(Tagset(tags))) == Tagset(tags)
+    with pytest.raises(ValueError, match="at least 0"):
+        coined_databases(-1)
+
+
+def test_coined_imports_join_the_generator_and_the_run_relevance():
+    from tagbert.coined_imports import FAMILY, coined_databases
+    from tagbert.corpus import irrelevant_generator
+
+    cfg = load_config(CONFIGS / "base.yaml", ["data.coined_imports=50", "data.family_weights.coined_imports=40"])
+    matcher = KeyMatcher.of_run(cfg)
+    gen = irrelevant_generator(cfg.data, matcher)
+    namespaces = {db.namespace for db in coined_databases(50)}
+    assert FAMILY in gen.families and all(f not in gen.families for f in cfg.data.heldout_families)
+    drawn = collections.Counter()
+    for s in range(400):
+        for k, _ in gen.sample(random.Random(s), base(s)):
+            assert matcher.is_irrelevant(k)
+            ns = k.split(":", 1)[0]
+            if ns in namespaces:
+                drawn[ns] += 1
+    assert len(drawn) > 30  # many databases, not one
+    assert all(matcher.is_irrelevant(db.fields[0].key) for db in coined_databases(50))
+    assert not KeyMatcher.of_run(load_config(CONFIGS / "base.yaml")).is_irrelevant(coined_databases(1)[0].fields[0].key)
+    # a generator whose matcher lacks the invented namespaces would drop all they write: an error
+    with pytest.raises(ValueError, match="invented import namespaces"):
+        IrrelevantTagGenerator(coined_imports=5)
+    with pytest.raises(ValueError, match="unknown irrelevant-tag families"):
+        IrrelevantTagGenerator(family_weights={FAMILY: 1})  # only with coined_imports
+    with pytest.raises(ConfigError, match="unknown family 'coined_imports'"):
+        load_config(CONFIGS / "base.yaml", ["data.family_weights.coined_imports=1"])
+    with pytest.raises(ConfigError, match="data.coined_imports"):
+        load_config(CONFIGS / "base.yaml", ["data.coined_imports=-1"])
+
+
+def test_coined_imports_off_leave_the_generator_as_it_was():
+    plain, off = IrrelevantTagGenerator(), IrrelevantTagGenerator(coined_imports=0)
+    assert plain.families == off.families and plain.base_weights == off.base_weights
+    assert ([plain.sample(random.Random(s), base(s)) for s in range(100)]
+            == [off.sample(random.Random(s), base(s)) for s in range(100)])

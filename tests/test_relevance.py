@@ -325,3 +325,24 @@ def test_a_run_without_a_relevance_record_reads_its_config_or_the_bundled_list(t
     assert run.matcher().is_irrelevant("name") and run.matcher().is_relevant("surface")
     save_config(load_config(None, ["relevance.extra=[surface]"]), run.prepare_config)
     assert run.matcher().is_irrelevant("surface")
+
+
+def test_a_run_records_the_namespaces_of_its_invented_imports(tmp_path):
+    """``data.coined_imports`` adds each invented database's ``namespace:*`` to the run's
+    relevance, in ``relevance.txt`` and, for a run without one, from its prepare config."""
+    from tagbert.coined_imports import coined_databases
+    from tagbert.config import save_config
+    from tagbert.runs import RunFolder
+
+    cfg = load_config(None, ["data.coined_imports=20", f"data.out_dir={tmp_path / 'run'}"])
+    key = coined_databases(20)[-1].fields[0].key
+    run = RunFolder.of(cfg)
+    run.root.mkdir()
+    run.record_relevance(cfg)
+    assert run.matcher().is_irrelevant(key) and run.matcher().is_relevant("highway")
+    assert f"{key.split(':')[0]}:*\n" in run.relevance.read_text()
+    bare = RunFolder.at(tmp_path / "bare")
+    bare.root.mkdir()
+    save_config(cfg, bare.prepare_config)
+    assert bare.matcher().is_irrelevant(key)
+    assert KeyMatcher.default().is_relevant(key)  # the bundled list is unchanged
