@@ -173,7 +173,7 @@ class DataConfig(_Checked):
     section = "data"
     rules = {"synthetic_tagsets": _AT_LEAST_0, "synthetic_irrelevant": _FRACTION,
              "heldout_presets": _FRACTION_BELOW_1, "synthetic_irrelevant_max_tags": _AT_LEAST_1,
-             "long_notes": _FRACTION, "coined_imports": _AT_LEAST_0}
+             "long_notes": _FRACTION, "coined_imports": _AT_LEAST_0, "real_values": _FRACTION}
 
     inputs: list[str] = field(default_factory=lambda: ["bundled"])
     """OSM files (.osm.pbf, .osm, .osm.bz2). ``bundled`` means the extracts shipped in the package."""
@@ -207,6 +207,12 @@ class DataConfig(_Checked):
     """When generated tags are cut to a maximum count, a kept ``brand`` keeps its ``name`` too
     (a branded point of interest is named after its brand), so positives teach a name replaced
     by a brand, not only a bare ``brand`` tag."""
+    real_values: float = 0.0
+    """Share of the synthetic corpus's values of road attribute keys (surface, smoothness, access,
+    sidewalk, cycleway ...: tagbert/synthetic.py REAL_VALUE_KEYS) drawn from the values the real
+    inputs carry for that key, in their proportions, instead of the preset's field (values on at
+    least 3 real tagsets). Real maps use values the iD fields do not list: without it the synthetic
+    corpus never writes ``surface=cobblestone``. 0: presets only (the output is as before)."""
     coined_imports: int = 0
     """Invented import databases (tagbert/coined_imports.py) the irrelevant-tag generator also
     draws, as the family ``coined_imports``; their namespaces join the run's irrelevant patterns.

@@ -53,14 +53,17 @@ def pairs_generator(cfg, matcher=None):
                                                        or cfg.pairs.anchor_irrelevant) else None
 
 
-def synthetic_tagsets(cfg: DataConfig, matcher=None) -> Counter:
+def synthetic_tagsets(cfg: DataConfig, matcher=None, real_values=None) -> Counter:
     """``cfg.synthetic_tagsets`` draws from the presets (held-out presets excluded), a share of
-    them with generated irrelevant tags: Counter of (Tagset, geometry column) -> draws."""
+    them with generated irrelevant tags: Counter of (Tagset, geometry column) -> draws.
+    ``real_values`` (:func:`tagbert.synthetic.real_value_counts` of the real inputs) is where
+    ``cfg.real_values`` of the attribute values come from."""
     from .synthetic import PresetSampler, heldout_presets, load_presets
 
     presets = load_presets()
     excluded = heldout_presets(presets, cfg.heldout_presets, cfg.seed) if cfg.heldout_presets else set()
-    sampler = PresetSampler(presets, seed=cfg.seed, exclude=frozenset(excluded), matcher=matcher)
+    sampler = PresetSampler(presets, seed=cfg.seed, exclude=frozenset(excluded), matcher=matcher,
+                            real_values=real_values, real_share=cfg.real_values)
     geometry = {p.id: _geometry_column(p.geometry) for p in presets}
     generator = irrelevant_generator(cfg, matcher) if cfg.synthetic_irrelevant > 0 else None
     rng = random.Random(f"{cfg.seed}:corpus")
@@ -104,7 +107,12 @@ def build_corpus(cfg: DataConfig, *, matcher=None, progress: bool = False) -> tu
         return real, sources
     seen = set(first_source)
     merged: dict[tuple, list[int]] = {}
-    for (ts, col), n in synthetic_tagsets(cfg, matcher).items():
+    real_values = None
+    if cfg.real_values:
+        from .synthetic import real_value_counts
+
+        real_values = real_value_counts(real.column("keys").to_pylist(), real.column("values").to_pylist())
+    for (ts, col), n in synthetic_tagsets(cfg, matcher, real_values).items():
         canon = ts.canonical
         if canon in seen:  # a real tagset stays real
             continue

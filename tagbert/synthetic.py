@@ -81,6 +81,7 @@ import itertools
 import json
 import math
 import random
+from collections import Counter
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from functools import lru_cache
@@ -243,8 +244,15 @@ class PresetSampler:
     it is given none."""
 
     def __init__(self, presets: Iterable[Preset], *, seed: int = 0, exclude: Iterable[str] = frozenset(),
-                 matcher: KeyMatcher | None = None):
+                 matcher: KeyMatcher | None = None, real_values: Mapping[str, Mapping[str, int]] | None = None,
+                 real_share: float = 0.0):
         self.matcher = matcher if matcher is not None else KeyMatcher.default()
+        if not 0.0 <= real_share <= 1.0:
+            raise ValueError(f"real_share must be a share in [0, 1], got {real_share}")
+        # (value, count) tables of the keys whose values a share of draws takes from real data
+        self._real = {k: tuple(sorted(c.items(), key=lambda kv: (-kv[1], kv[0])))
+                      for k, c in (real_values or {}).items() if c} if real_share > 0 else {}
+        self._real_share = real_share
         excluded = frozenset(exclude)
         self.presets = [p for p in presets if p.id not in excluded and p.weight > 0
                         and any(self.matcher.is_relevant(k) for k in p.tags)]
@@ -260,8 +268,12 @@ class PresetSampler:
         geometry = rng.choice(preset.geometry)
         tags: dict[str, str] = {}
 
+        real, share = self._real, self._real_share
+
         def put(key: str, value: str) -> None:
             if key not in tags and self.matcher.is_relevant(key):
+                if real and key in real and rng.random() < share:  # no draw without real values: same bytes
+                    value = _choose(rng, real[key])
                 tags[key] = value
 
         for key, value in preset.tags.items():
@@ -279,6 +291,32 @@ class PresetSampler:
         if "highway" in tags and tags.get("lanes", "").isdigit():
             _lane_details(int(tags["lanes"]), tags, put, rng)
         return preset.id, Tagset(tags)
+
+
+# Attribute keys of roads and paths whose values a run can also take from its real inputs
+# (data.real_values): the iD fields list a value set per key, and real maps use more
+# (`surface=cobblestone` is on a third of the Helsinki tagsets with a surface and in no preset field).
+# Feature keys (highway, amenity ...) stay the preset's: they decide what the element is.
+REAL_VALUE_KEYS = frozenset({
+    "surface", "smoothness", "access", "motor_vehicle", "bicycle", "foot", "lit", "sidewalk", "sidewalk:left",
+    "sidewalk:right", "sidewalk:both", "cycleway", "cycleway:left", "cycleway:right", "cycleway:both", "crossing",
+    "junction", "service", "tracktype", "segregated",
+})
+
+
+def real_value_counts(keys_column, values_column, keys: Iterable[str] = REAL_VALUE_KEYS, *,
+                      min_count: int = 3) -> dict[str, dict[str, int]]:
+    """Per key of ``keys``: how many tagsets carry each of its values, over parallel lists of
+    key lists and value lists (a tagsets table's columns); values on fewer than ``min_count``
+    tagsets (typos, one-off values) are left out."""
+    wanted = frozenset(keys)
+    counts: dict[str, Counter] = {}
+    for ks, vs in zip(keys_column, values_column):
+        for k, v in zip(ks, vs):
+            if k in wanted:
+                counts.setdefault(k, Counter())[v] += 1
+    out = {k: {v: n for v, n in c.items() if n >= min_count} for k, c in sorted(counts.items())}
+    return {k: c for k, c in out.items() if c}
 
 
 def generate(n: int, seed: int = 0, exclude: Iterable[str] = frozenset(), *,

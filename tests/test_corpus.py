@@ -78,3 +78,18 @@ def test_plain_extract_reads_as_one_real_source(tmp_path, helsinki_pbf):
     extract([helsinki_pbf], out, progress=False)
     assert set(read_sources(out)) == {"real:helsinki.osm.pbf"}
     assert "source" not in pq.ParquetFile(out).schema_arrow.names
+
+
+def test_real_values_come_from_the_real_inputs(corpus, tmp_path):
+    """With ``real_values``, synthetic roads get surfaces the real extracts use and no preset
+    field lists (Helsinki's ``cobblestone``); without it they never do."""
+    path, cfg, _ = corpus
+    out = tmp_path / "real_values.parquet"
+    write_corpus(DataConfig(inputs=["bundled"], synthetic_tagsets=3000, synthetic_irrelevant=0.5, heldout_presets=0.2,
+                            real_values=0.5), out)
+
+    def synthetic_surfaces(p):
+        return {ts["surface"] for ts, s in zip((ts for ts, _ in iter_tagsets(read_tagsets(p))), read_sources(p))
+                if s == SYNTHETIC and "surface" in ts}
+    assert "cobblestone" not in synthetic_surfaces(path)
+    assert "cobblestone" in synthetic_surfaces(out)

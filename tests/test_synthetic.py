@@ -215,3 +215,37 @@ def test_build_script_is_deterministic_and_resolves_the_schema(tmp_path):
                "lanes:forward", "lanes:backward", "turn:lanes", "turn:lanes:forward", "turn:lanes:backward"}
     for _, ts in generate(300, seed=0, presets=loaded.values()):
         assert set(ts) <= allowed and ts.get("building", "yes") in ("yes", "house", "garage")
+
+
+def test_real_values_of_attribute_keys_join_the_presets_values(presets):
+    """``data.real_values``: a share of attribute values is drawn from the real inputs' values of
+    the key (``surface=cobblestone``, which no iD field lists), in their proportions."""
+    from tagbert.corpus import synthetic_tagsets
+    from tagbert.config import DataConfig
+    from tagbert.synthetic import REAL_VALUE_KEYS, real_value_counts
+
+    counts = real_value_counts([["highway", "surface"], ["surface"], ["surface", "lanes"], ["surface"], ["lanes"]] * 2,
+                               [["primary", "cobblestone"], ["cobblestone"], ["asphalt", "2"], ["wood_chips"], ["3"]] * 2,
+                               min_count=3)
+    assert counts == {"surface": {"cobblestone": 4}}  # lanes is no attribute key; rare values left out
+    assert "surface" in REAL_VALUE_KEYS and "highway" not in REAL_VALUE_KEYS
+
+    def surfaces(sampler, n=3000):
+        rng = random.Random(1)
+        return collections.Counter(ts["surface"] for _, ts in (sampler.sample(rng) for _ in range(n)) if "surface" in ts)
+    plain = surfaces(PresetSampler(presets))
+    assert "cobblestone" not in plain and sum(plain.values()) > 100
+    mixed = surfaces(PresetSampler(presets, real_values={"surface": {"cobblestone": 5, "sett": 5}}, real_share=0.4))
+    share = mixed["cobblestone"] / sum(mixed.values())
+    assert 0.12 < share < 0.28, share  # 0.4 of the draws, half of them cobblestone
+    # off (or no real values): the presets' output, byte for byte
+    assert surfaces(PresetSampler(presets, real_values={"surface": {"cobblestone": 5}}, real_share=0.0)) == plain
+    assert surfaces(PresetSampler(presets, real_share=0.4)) == plain
+    with pytest.raises(ValueError, match="real_share"):
+        PresetSampler(presets, real_share=1.5)
+    # the run config reaches the sampler
+    cfg = DataConfig(synthetic_tagsets=2000, real_values=0.5)
+    drawn = synthetic_tagsets(cfg, real_values={"surface": {"cobblestone": 3}})
+    assert any(ts.get("surface") == "cobblestone" for ts, _ in drawn)
+    assert not any(ts.get("surface") == "cobblestone"
+                   for ts, _ in synthetic_tagsets(DataConfig(synthetic_tagsets=2000), real_values={"surface": {"cobblestone": 3}}))
