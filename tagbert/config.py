@@ -173,7 +173,8 @@ class DataConfig(_Checked):
     section = "data"
     rules = {"synthetic_tagsets": _AT_LEAST_0, "synthetic_irrelevant": _FRACTION,
              "heldout_presets": _FRACTION_BELOW_1, "synthetic_irrelevant_max_tags": _AT_LEAST_1,
-             "long_notes": _FRACTION, "coined_imports": _AT_LEAST_0, "real_values": _FRACTION}
+             "long_notes": _FRACTION, "coined_imports": _AT_LEAST_0, "real_values": _FRACTION,
+             "value_word_names": _FRACTION}
 
     inputs: list[str] = field(default_factory=lambda: ["bundled"])
     """OSM files (.osm.pbf, .osm, .osm.bz2). ``bundled`` means the extracts shipped in the package."""
@@ -207,6 +208,11 @@ class DataConfig(_Checked):
     """When generated tags are cut to a maximum count, a kept ``brand`` keeps its ``name`` too
     (a branded point of interest is named after its brand), so positives teach a name replaced
     by a brand, not only a bare ``brand`` tag."""
+    value_word_names: float = 0.0
+    """Share of generated names, brands, operators and street names that carry a word of an OSM tag
+    value (``Kotimaro Living``, ``Parking Selva``): real names share words with the values that
+    decide what an element is (``name=Luin Living`` on a shop, ``Bank of ...`` on a bank), and a
+    model that reads those words as tags moves when such a name changes. 0: none (as before)."""
     real_values: float = 0.0
     """Share of the synthetic corpus's values of road attribute keys (surface, smoothness, access,
     sidewalk, cycleway ...: tagbert/synthetic.py REAL_VALUE_KEYS) drawn from the values the real

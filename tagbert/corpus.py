@@ -43,7 +43,7 @@ def irrelevant_generator(cfg: DataConfig, matcher=None):
 
     return IrrelevantTagGenerator(matcher, exclude_families=cfg.heldout_families, family_weights=cfg.family_weights,
                                   long_notes=cfg.long_notes, brand_with_name=cfg.brand_with_name,
-                                  coined_imports=cfg.coined_imports)
+                                  coined_imports=cfg.coined_imports, value_word_names=cfg.value_word_names)
 
 
 def pairs_generator(cfg, matcher=None):

@@ -43,6 +43,7 @@ Design:
 """
 from __future__ import annotations
 
+import functools
 import random
 import re
 import unicodedata
@@ -805,6 +806,18 @@ def _slug(text: str, sep: str = "") -> str:
     return sep.join(words) or "info"
 
 
+@functools.lru_cache(maxsize=1)
+def _tag_value_words() -> tuple[str, ...]:
+    """Capitalised words of the values the iD presets give their relevant tags (``living`` from
+    ``highway=living_street``, ``parking``, ``bakery``, ``primary`` ...), sorted."""
+    from .synthetic import load_presets
+
+    matcher = KeyMatcher.default()
+    words = {w for p in load_presets() for k, v in p.tags.items() if v != "*" and matcher.is_relevant(k)
+             for w in v.replace(";", "_").split("_") if len(w) >= 3 and w.isalpha() and w not in ("yes", "no")}
+    return tuple(sorted(w.capitalize() for w in words))
+
+
 def _weighted(rng: random.Random, weights: Mapping[str, float]) -> str:
     return rng.choices(list(weights), weights=list(weights.values()))[0]
 
@@ -996,8 +1009,9 @@ class _Ctx:
     ``website`` agree, or ``tiger:name_base`` is the road's ``name``."""
 
     def __init__(self, rng: random.Random, base: Mapping[str, str], country: str, branded: bool = False,
-                 kind: str | None = None, long_notes: float = 0.0):
+                 kind: str | None = None, long_notes: float = 0.0, value_words: float = 0.0):
         self.rng, self.base, self.kind = rng, base, kind or _kind(base)
+        self.value_words = value_words  # share of names with a word of a tag value (IrrelevantTagGenerator)
         self.locale = _LOCALES[country]
         self.lang = _LANGS[rng.choice(self.locale.langs)]
         self.branded = branded  # a brand bundle is coming: the element is named after the brand
@@ -1023,8 +1037,17 @@ class _Ctx:
                 return self.street()
             if self.branded:
                 return self.brand()
-            return self.lang.name(self.rng, self.rng.choice(_NAME_GROUPS[self.kind]))
+            return self._value_word(self.lang.name(self.rng, self.rng.choice(_NAME_GROUPS[self.kind])))
         return self._once("primary", make)
+
+    def _value_word(self, name: Word) -> Word:
+        """With probability ``value_words``, ``name`` with a word of an OSM tag value before or
+        after it (``Parking Selva``, ``Kotimaro Living``): real names share words with the values
+        that decide what an element is, and the name must still not count."""
+        if not self.value_words or self.rng.random() >= self.value_words:
+            return name
+        word, first = self.rng.choice(_tag_value_words()), self.rng.random() < 0.4
+        return tuple(f"{word} {n}" if first else f"{n} {word}" for n in name)  # type: ignore[return-value]
 
     def street(self) -> Word:
         """The street of the element (the element itself when it is a road)."""
@@ -1032,7 +1055,7 @@ class _Ctx:
             if self.us:
                 full = self.us_street()[0]
                 return full, full
-            return self.lang.name(self.rng, "street")
+            return self._value_word(self.lang.name(self.rng, "street"))
         return self._once("street", make)
 
     def us_street(self) -> tuple[str, str, str, str]:
@@ -1066,10 +1089,10 @@ class _Ctx:
         return self.us_state()[0] if self.us else self.rng.choice(self.locale.states)
 
     def brand(self) -> Word:
-        return self._once("brand", lambda: _brand_name(self))
+        return self._once("brand", lambda: self._value_word(_brand_name(self)))
 
     def org(self) -> Word:
-        return self._once("org", lambda: self.lang.name(self.rng, "org"))
+        return self._once("org", lambda: self._value_word(self.lang.name(self.rng, "org")))
 
     def domain(self) -> str:
         """The element's web domain, named after its brand or name."""
@@ -1677,12 +1700,15 @@ class IrrelevantTagGenerator:
     named (how often ``sample`` picks them, before each kind's affinity). ``long_notes`` is the
     share of notes written as several sentences instead of a short template. With
     ``brand_with_name``, a ``sample`` cut to ``max_tags`` that keeps a brand also keeps the name the
-    bundle gave (a branded point of interest is named after its brand). The defaults generate
-    what earlier versions did, byte for byte."""
+    bundle gave (a branded point of interest is named after its brand). ``coined_imports`` adds
+    that many invented import databases as the family ``coined_imports`` (tagbert/coined_imports.py;
+    ``matcher`` must call their namespaces irrelevant). ``value_word_names`` is the share of names,
+    brands, operators and streets that carry a word of a tag value (``Parking``, ``Living``). The
+    defaults generate what earlier versions did, byte for byte."""
 
     def __init__(self, matcher: KeyMatcher | None = None, *, exclude_families: Iterable[str] = (),
                  family_weights: Mapping[str, float] | None = None, long_notes: float = 0.0,
-                 brand_with_name: bool = False, coined_imports: int = 0):
+                 brand_with_name: bool = False, coined_imports: int = 0, value_word_names: float = 0.0):
         from .coined_imports import FAMILY as COINED
 
         excluded = tuple(dict.fromkeys(exclude_families))
@@ -1695,6 +1721,9 @@ class IrrelevantTagGenerator:
             raise ValueError(f"family weights must be at least 0, got {bad}")
         if not 0.0 <= long_notes <= 1.0:
             raise ValueError(f"long_notes must be a share in [0, 1], got {long_notes}")
+        if not 0.0 <= value_word_names <= 1.0:
+            raise ValueError(f"value_word_names must be a share in [0, 1], got {value_word_names}")
+        self.value_word_names = float(value_word_names)
         if isinstance(coined_imports, bool) or not isinstance(coined_imports, int) or coined_imports < 0:
             raise ValueError(f"coined_imports must be a count >= 0, got {coined_imports!r}")
         self.base_weights = {**_FAMILY_WEIGHT, **({COINED: _COINED_WEIGHT} if coined_imports else {}),
@@ -1757,7 +1786,8 @@ class IrrelevantTagGenerator:
         base = base or {}
         hint = _country_hint(base)
         country = _country_for(family, _kind(base), rng, hint) or self._random_country(rng, hint)
-        return self._keep(self._bundle(family, _Ctx(rng, base, country, long_notes=self.long_notes)))
+        return self._keep(self._bundle(family, _Ctx(rng, base, country, long_notes=self.long_notes,
+                                                    value_words=self.value_word_names)))
 
     def _bundle(self, family: str, ctx: _Ctx) -> Tags:
         if family in _BUNDLES:
@@ -1790,7 +1820,7 @@ class IrrelevantTagGenerator:
                 country = _country_for(family, kind, rng, hint)
             picked.append(family)
         ctx = _Ctx(rng, base, country or self._random_country(rng, hint), branded="brand" in picked, kind=kind,
-                   long_notes=self.long_notes)
+                   long_notes=self.long_notes, value_words=self.value_word_names)
         tags = self._keep([tag for family in picked for tag in self._bundle(family, ctx)])
         if max_tags is not None and len(tags) > max_tags:
             keep = set(rng.sample(range(len(tags)), rng.randint(1, max_tags)))

@@ -422,3 +422,35 @@ def test_coined_imports_off_leave_the_generator_as_it_was():
     assert plain.families == off.families and plain.base_weights == off.base_weights
     assert ([plain.sample(random.Random(s), base(s)) for s in range(100)]
             == [off.sample(random.Random(s), base(s)) for s in range(100)])
+
+
+def test_value_word_names_carry_words_of_tag_values():
+    from tagbert.irrelevant_tags import _tag_value_words
+
+    words = set(_tag_value_words())
+    assert {"Living", "Parking", "Bakery", "Primary", "School"} <= words and "Yes" not in words
+    shop = Tagset({"shop": "art"})
+
+    def worded(tags):
+        names = [v for k, v in tags if k in ("name", "brand", "operator")]
+        return any(set(v.split()) & words for v in names)
+    plain, half = IrrelevantTagGenerator(), IrrelevantTagGenerator(value_word_names=0.5)
+    before = [plain.family_tags("names", random.Random(s), shop) for s in range(400)]
+    after = [half.family_tags("names", random.Random(s), shop) for s in range(400)]
+    share_before = sum(map(worded, before)) / 400
+    share_after = sum(map(worded, after)) / 400
+    # the name templates already use kind words (`X Gallery` on an art shop); the option adds words
+    # of any value, unrelated to the element's kind
+    assert share_after > share_before + 0.25, (share_before, share_after)
+    # one element, one name: a brand with a value word is the name with it
+    for s in range(300):
+        tags = dict(half.family_tags("brand", random.Random(s), shop))
+        if "name" in tags and tags["name"].startswith(tags["brand"].split()[0]):
+            assert tags["brand"] in tags["name"]
+    assert all(parse(serialize(Tagset(t))) == Tagset(t) for t in after if t)
+    with pytest.raises(ValueError, match="value_word_names"):
+        IrrelevantTagGenerator(value_word_names=2)
+    from tagbert.corpus import irrelevant_generator
+
+    gen = irrelevant_generator(load_config(CONFIGS / "base.yaml", ["data.value_word_names=0.3"]).data)
+    assert gen.value_word_names == 0.3
