@@ -38,8 +38,15 @@ def real_source(path: str | os.PathLike) -> str:
 
 
 def irrelevant_generator(cfg: DataConfig, matcher=None):
-    """The irrelevant-tag generator of a run: every family except the run's held-out ones."""
+    """The irrelevant-tag generator of a run: every family except the run's held-out ones.
+    ``matcher`` defaults to the bundled list, with the namespaces of ``cfg.coined_imports``."""
     from .irrelevant_tags import IrrelevantTagGenerator
+
+    if matcher is None and cfg.coined_imports:
+        from .coined_imports import coined_patterns
+        from .relevance import KeyMatcher, read_pattern_file
+
+        matcher = KeyMatcher.from_patterns(read_pattern_file(None) + coined_patterns(cfg.coined_imports))
 
     return IrrelevantTagGenerator(matcher, exclude_families=cfg.heldout_families, family_weights=cfg.family_weights,
                                   long_notes=cfg.long_notes, brand_with_name=cfg.brand_with_name,

@@ -405,14 +405,18 @@ def test_coined_imports_join_the_generator_and_the_run_relevance():
                 drawn[ns] += 1
     assert len(drawn) > 30  # many databases, not one
     assert all(matcher.is_irrelevant(db.fields[0].key) for db in coined_databases(50))
-    assert not KeyMatcher.of_run(load_config(CONFIGS / "base.yaml")).is_irrelevant(coined_databases(1)[0].fields[0].key)
+    assert not KeyMatcher.of_run(load_config(None)).is_irrelevant(coined_databases(1)[0].fields[0].key)
+    # without a matcher, the bundled list with the run's invented namespaces
+    assert FAMILY in irrelevant_generator(cfg.data).families
     # a generator whose matcher lacks the invented namespaces would drop all they write: an error
     with pytest.raises(ValueError, match="invented import namespaces"):
         IrrelevantTagGenerator(coined_imports=5)
+    with pytest.raises(ValueError, match="invented import namespaces"):
+        irrelevant_generator(cfg.data, KeyMatcher.default())
     with pytest.raises(ValueError, match="unknown irrelevant-tag families"):
         IrrelevantTagGenerator(family_weights={FAMILY: 1})  # only with coined_imports
     with pytest.raises(ConfigError, match="unknown family 'coined_imports'"):
-        load_config(CONFIGS / "base.yaml", ["data.family_weights.coined_imports=1"])
+        load_config(None, ["data.family_weights.coined_imports=1"])  # only with data.coined_imports
     with pytest.raises(ConfigError, match="data.coined_imports"):
         load_config(CONFIGS / "base.yaml", ["data.coined_imports=-1"])
 
