@@ -36,12 +36,20 @@ GOLDEN_PAIRS = {
                 "validation.parquet": "8cd81044e62bc6204736ec4466564401baa7a4e5b352141b9b5929351e7fc793",
                 "groups.parquet": "49292289154a15805b38fd9edebbd31b76cee3493c2f7462c8486b59bf7436a3"},
     # configs/base.yaml's pairs section, with the generator of its data section (generated irrelevant
-    # tags on positives and anchors, focus keys, numeric neighbours)
-    "base": {"train": "ded3ad5b567f9efbee540603eba578b70f665e579fb47ba571eced858f197e81",
+    # tags on positives and anchors, focus keys, numeric neighbours), as it was before invented imports
+    # and value-word names (the third release's config): the new options off leave its bytes
+    "base_v3": {"train": "ded3ad5b567f9efbee540603eba578b70f665e579fb47ba571eced858f197e81",
              "validation": "70a72b8363c07592f757fcf15dc6cef5a470a801d6b091195fbdddb11c756e9c",
              "groups": "7a7d5a695c7df176ca65498d3c6759a24e05bb52895809a7d84cf9de2704cd2f",
              "train.parquet": "e487e0b77223efc28314de2759b08c5af19322bf63d29e2be6424f62881b6a9a",
              "validation.parquet": "060dcd5591cfccc1c731a8987bf9b11d0cecbe8ae5359ec204ab4bb795f81c2e",
+             "groups.parquet": "bad9f8d840fa116bff98fab6eeca354bab2761fb3c6b9017bd51f96bb596b131"},
+    # configs/base.yaml as it is, with the run's matcher (its invented import namespaces)
+    "base": {"train": "465e8cebe76ec4ef5e17ccff5f33dc645fedc57f163b8ddf08acbcc5bc8f2352",
+             "validation": "10235ebe8aa5333657ca0acd34109558fd11a437c9cefee3e149e7b90405160e",
+             "groups": "7a7d5a695c7df176ca65498d3c6759a24e05bb52895809a7d84cf9de2704cd2f",
+             "train.parquet": "c32b4e6b0eec03ea7d1db8574f38ecfe28dd7e39412f3ef5ea39811b323af1e8",
+             "validation.parquet": "a03c4fd6d68d6b89efe849a4e3b39503860676a2cea20af5299635ab2a290141",
              "groups.parquet": "bad9f8d840fa116bff98fab6eeca354bab2761fb3c6b9017bd51f96bb596b131"},
     # the fixture with PairsConfig(swap_names=0.5): names drawn from the split's names
     "swap": {"train": "8b0cb15d430facd869747c08ed909bcfd22ac9d1225413e7eb1753a7d91598f4",
@@ -104,23 +112,26 @@ def third(tagsets, tmp_path_factory):
     return folder / "tagsets.parquet", _write_shuffled(small, folder / "shuffled.parquet")
 
 
-def _config(name: str) -> tuple[PairsConfig, object]:
+def _config(name: str) -> tuple[PairsConfig, object, KeyMatcher | None]:
     if name in ("fixture", "swap"):
-        return PairsConfig(pairs_per_group=4, hard_negatives=True, swap_names=0.5 if name == "swap" else 0.0), None
+        return (PairsConfig(pairs_per_group=4, hard_negatives=True, swap_names=0.5 if name == "swap" else 0.0),
+                None, None)
     from tagbert.corpus import irrelevant_generator
 
-    base = load_config("configs/base.yaml")
-    return base.pairs, irrelevant_generator(base.data)
+    before = ["data.coined_imports=0", "data.value_word_names=0", "data.real_values=0"] if name == "base_v3" else []
+    base = load_config("configs/base.yaml", before)
+    matcher = KeyMatcher.of_run(base)
+    return base.pairs, irrelevant_generator(base.data, matcher), matcher
 
 
-@pytest.mark.parametrize("name", ["fixture", "base", "swap"])
+@pytest.mark.parametrize("name", ["fixture", "base", "base_v3", "swap"])
 def test_pairs_equal_the_in_memory_algorithm_on_the_bundled_data(tagsets, tmp_path, tmp_path_factory, name):
-    cfg, generator = _config(name)
+    cfg, generator, matcher = _config(name)
     if name == "fixture":
         out = bundled_pairs(tmp_path_factory)  # built once for test_pairs.py too, with this config
     else:
         out = tmp_path / "pairs"
-        build_pairs(tagsets, out, cfg, generator=generator)
+        build_pairs(tagsets, out, cfg, matcher, generator=generator)
     golden = GOLDEN_PAIRS[name]
     for split in ("train", "validation"):
         files = pair_files(out, split)
