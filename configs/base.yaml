@@ -7,6 +7,12 @@
 #   generated irrelevant tags. South-east Finland, 5% of the presets and three irrelevant-key
 #   families (gnis, uk, canada) are held out, so that `tagbert eval --run runs/base` measures data and
 #   keys training never saw (the price: tagbert-base never saw those families varied).
+#   Three additions for the third release (docs/results.md, "Tenth release candidate"):
+#   400 invented import databases (coined_imports: namespaces no list names, so invariance is learnt
+#   for import tags in general: the withheld families went from 0.904-0.931 to 0.977), 30% of the
+#   synthetic road attribute values taken from the real inputs (real_values: `surface=cobblestone`
+#   is a third of Helsinki's surfaces and in no iD field), and 30% of generated names with a word of
+#   a tag value (value_word_names: `name=Luin Living` must not read as `living_street`).
 # - pairs: 4 pairs per group (the paper's 20 is for a planet of groups; a CPU budget sees a third of
 #   an epoch, so more distinct groups teach more than repeats); positives get generated irrelevant
 #   tags (at most 4 per text: tokens are what a CPU step pays for), anchors too; one-edit hard
@@ -18,14 +24,16 @@
 #   at cosine 0.999): a value token that means the same after any key is what irrelevant tags
 #   vary most. Word values (`highway=primary`) stay key + value tokens. 15-30% fewer tokens.
 # - model: 2 layers of 144: at a fixed CPU budget more steps helped more than depth (configs/cpu.yaml),
-#   and inference stays far above 10x MiniLM; max_seq_length 96 truncates 0.1% of the synthetic and
-#   7.3% of the real Helsinki tagsets (128 tokens: under 0.01% and 2.4%; tried, not shipped: docs/results.md).
+#   and inference stays far above 10x MiniLM; max_seq_length 256 truncates 0.13% of the real
+#   Helsinki tagsets (96 tokens, the earlier releases': 7.3%, and a dropped URL could bring a tag
+#   into the window; padding follows each mini-batch's longest text, so short texts cost the same).
 #   No dropout: training sees a fraction of one epoch, and on this CPU dropout's random masks
 #   took a fifth of each step (perf, serial bernoulli sampling).
-# - train: the paper's symmetric loss, group-masked; batch 128 (mini-batch 32 so padding follows each
-#   mini-batch's own longest text), 1,200 steps with 5% warm-up: 2.1-2.4 s per step alone on this
-#   2-core machine, about 45 minutes (the shipped run took 65 minutes with the test suite beside it;
-#   a second seed took 26 minutes alone). 2,000 steps were tried and not shipped (docs/results.md).
+# - train: the paper's symmetric loss, group-masked, at InfoNCE scale 10 (20, the sentence-transformers
+#   default, leaves one-edit negatives at cosine 0.75; at 10 that gap still has gradient); batch 128
+#   (mini-batch 32, so padding follows each mini-batch's own longest text), 1,200 steps with 5%
+#   warm-up: about 1.5 s per step alone on this 2-core machine, 31 minutes for the shipped run, with
+#   5 minutes of `tagbert prepare` before it. 2,000 steps were tried and not shipped (docs/results.md).
 data:
   inputs: [bundled:helsinki]
   out_dir: runs/base
@@ -33,6 +41,9 @@ data:
   synthetic_irrelevant: 0.5
   heldout_presets: 0.05
   heldout_families: [gnis, uk, canada]
+  coined_imports: 400
+  real_values: 0.3
+  value_word_names: 0.3
   seed: 0
 tokenizer:
   vocab_size: 12000
@@ -52,7 +63,7 @@ model:
   num_layers: 2
   num_heads: 4
   intermediate_size: 576
-  max_seq_length: 96
+  max_seq_length: 256
   dropout: 0.0
 train:
   loss: cached_symmetric
@@ -60,6 +71,7 @@ train:
   mini_batch_size: 32
   max_steps: 1200
   learning_rate: 0.001
+  scale: 10.0
   warmup_ratio: 0.05
   hard_negatives: true
   eval_steps: 200

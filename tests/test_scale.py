@@ -37,8 +37,8 @@ GOLDEN_PAIRS = {
                 "groups.parquet": "49292289154a15805b38fd9edebbd31b76cee3493c2f7462c8486b59bf7436a3"},
     # configs/base.yaml's pairs section, with the generator of its data section (generated irrelevant
     # tags on positives and anchors, focus keys, numeric neighbours), as it was before invented imports
-    # and value-word names (the third release's config): the new options off leave its bytes
-    "base_v3": {"train": "ded3ad5b567f9efbee540603eba578b70f665e579fb47ba571eced858f197e81",
+    # and value-word names (the second release's config): the new options off leave its bytes
+    "base_v2": {"train": "ded3ad5b567f9efbee540603eba578b70f665e579fb47ba571eced858f197e81",
              "validation": "70a72b8363c07592f757fcf15dc6cef5a470a801d6b091195fbdddb11c756e9c",
              "groups": "7a7d5a695c7df176ca65498d3c6759a24e05bb52895809a7d84cf9de2704cd2f",
              "train.parquet": "e487e0b77223efc28314de2759b08c5af19322bf63d29e2be6424f62881b6a9a",
@@ -118,13 +118,13 @@ def _config(name: str) -> tuple[PairsConfig, object, KeyMatcher | None]:
                 None, None)
     from tagbert.corpus import irrelevant_generator
 
-    before = ["data.coined_imports=0", "data.value_word_names=0", "data.real_values=0"] if name == "base_v3" else []
+    before = ["data.coined_imports=0", "data.value_word_names=0", "data.real_values=0"] if name == "base_v2" else []
     base = load_config("configs/base.yaml", before)
     matcher = KeyMatcher.of_run(base)
     return base.pairs, irrelevant_generator(base.data, matcher), matcher
 
 
-@pytest.mark.parametrize("name", ["fixture", "base", "base_v3", "swap"])
+@pytest.mark.parametrize("name", ["fixture", "base", "base_v2", "swap"])
 def test_pairs_equal_the_in_memory_algorithm_on_the_bundled_data(tagsets, tmp_path, tmp_path_factory, name):
     cfg, generator, matcher = _config(name)
     if name == "fixture":

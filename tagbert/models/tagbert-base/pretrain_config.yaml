@@ -1,7 +1,7 @@
 data:
   inputs:
   - bundled:helsinki
-  out_dir: runs/base
+  out_dir: /work/main/runs/c11
   synthetic_tagsets: 200000
   synthetic_irrelevant: 0.5
   synthetic_irrelevant_max_tags: 6
@@ -10,6 +10,12 @@ data:
   - gnis
   - uk
   - canada
+  family_weights: {}
+  long_notes: 0.0
+  brand_with_name: false
+  value_word_names: 0.3
+  real_values: 0.3
+  coined_imports: 400
   seed: 0
 relevance:
   file: null
@@ -20,6 +26,7 @@ tokenizer:
   min_frequency: 2
   heldout_fraction: 0.05
   whole_tags: numbers
+  max_texts: 1000000
   seed: 0
 pairs:
   pairs_per_group: 4
@@ -30,16 +37,23 @@ pairs:
   generated_irrelevant: 0.7
   generated_max_tags: 4
   anchor_irrelevant: 0.4
+  swap_names: 0.0
   hard_negatives: true
   focus_keys_weight: 4.0
   numeric_neighbours: 0.6
+  shard_rows: 500000
+  row_group_rows: 65536
+  max_donors: 1000000
+  max_relevant_tags: 2000000
+  max_values_per_key: 100000
+  max_names: 1000000
   seed: 0
 model:
   hidden_size: 144
   num_layers: 2
   num_heads: 4
   intermediate_size: 576
-  max_seq_length: 96
+  max_seq_length: 256
   dropout: 0.0
   init_std: 0.083
 train:
@@ -51,10 +65,11 @@ train:
   learning_rate: 0.001
   warmup_ratio: 0.05
   weight_decay: 0.01
-  scale: 20.0
+  scale: 10.0
   hard_negatives: true
   eval_steps: 200
   eval_pairs: 1024
+  eval_triplets: 2000
   save_steps: 200
   save_total_limit: 2
   logging_steps: 25
