@@ -21,8 +21,9 @@ from __future__ import annotations
 
 import functools
 import random
-import uuid
 from dataclasses import dataclass
+
+from .irrelevant_tags import _fill, _uuid
 
 FAMILY = "coined_imports"
 
@@ -132,7 +133,7 @@ def _value(f: CoinedField, rng: random.Random) -> str:
             return f"{letter}{n}"
         return str(n)
     if kind == "code":
-        return "".join(chr(65 + rng.randrange(26)) if c == "@" else str(rng.randrange(10)) for c in f.fmt)
+        return _fill(f.fmt, rng)  # '@' a capital, '#' a digit
     if kind == "word":
         return rng.choice(f.fmt.split("|"))
     if kind in ("date", "datetime"):
@@ -153,7 +154,7 @@ def _value(f: CoinedField, rng: random.Random) -> str:
     if kind == "coordinate":
         return f"{rng.uniform(-180, 180):.{rng.randint(4, 7)}f}"
     if kind == "uuid":
-        text = str(uuid.UUID(int=rng.getrandbits(128), version=4))
+        text = _uuid(rng)
         return text.upper() if rng.random() < 0.3 else text
     return f"{rng.getrandbits(64):016x}"  # hex
 

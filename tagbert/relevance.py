@@ -103,11 +103,10 @@ def run_relevance_patterns(cfg) -> list[str]:
     ``namespace:*`` for each invented import database of ``cfg.data.coined_imports``
     (tagbert/coined_imports.py), which the run's generator writes as irrelevant tags."""
     patterns = relevance_patterns(cfg.relevance)
-    count = getattr(getattr(cfg, "data", None), "coined_imports", 0)
-    if count:
+    if cfg.data.coined_imports:
         from .coined_imports import coined_patterns
 
-        patterns += coined_patterns(count)
+        patterns += coined_patterns(cfg.data.coined_imports)
     return patterns
 
 
