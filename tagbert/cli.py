@@ -281,7 +281,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("eval", help="evaluate models and baselines: probes, retrieval, neighbours, linear probes")
     p.add_argument("models", nargs="+", metavar="MODEL",
-                   help="model folders or baselines: minilm, bag-of-tags, bag-of-relevant-tags, random-tagbert")
+                   help="model folders or baselines: minilm, bag-of-tags, bag-of-relevant-tags, random-tagbert; "
+                        "a folder is fed the text format it reads, or the one a suffix names "
+                        "(tagbert-base@sdtagnet: SDTagNet's 'key: value, ' text)")
     p.add_argument("-o", "--output", required=True, help="output folder (metrics.json, report.md, PNGs)")
     p.add_argument("--run", default="runs/quickstart", help="run folder with tagsets.parquet and pairs/")
     p.add_argument("--suites", default=None,

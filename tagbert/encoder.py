@@ -110,9 +110,12 @@ class TagEncoder(nn.Module):
         return out.last_hidden_state[:, 0]
 
     def save_pretrained(self, path: str | Path) -> Path:
-        """Write a sentence-transformers folder (safetensors), atomically."""
+        """Write a sentence-transformers folder (safetensors), atomically, in the layout that
+        SDTagNet's environment loads too (:mod:`tagbert.portable`)."""
         from .io import atomic_path
+        from .portable import write_portable
 
         with atomic_path(path, is_dir=True) as tmp:
             self.st.save(str(tmp), create_model_card=False, safe_serialization=True)
+            write_portable(tmp, max_seq_length=self.max_length)
         return Path(path)

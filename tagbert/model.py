@@ -31,7 +31,7 @@ def save_initial_model(tokenizer_dir: str | Path, cfg: ModelConfig | None, folde
     import torch
     from transformers import BertConfig, BertModel
 
-    from .tokenizer import load_tokenizer
+    from .tokenizer import load_tokenizer, write_portable_tokenizer
 
     cfg = cfg or ModelConfig()  # checked on construction: heads divide the hidden size
     tok = load_tokenizer(tokenizer_dir)
@@ -47,6 +47,7 @@ def save_initial_model(tokenizer_dir: str | Path, cfg: ModelConfig | None, folde
     bert = BertModel(bert_cfg)  # the pooler is unused ([CLS] pooling) but AutoModel expects it
     bert.save_pretrained(str(folder), safe_serialization=True)
     tok.save_pretrained(str(folder))
+    write_portable_tokenizer(folder)
     return Path(folder)
 
 

@@ -1,6 +1,8 @@
 """The tagset value type and its text format.
 
 The text format is what users type and what the model reads: ``key=value;key=value``.
+SDTagNet's pipeline writes the same tags as ``key: value, key: value, `` (:func:`serialize_sdtagnet`);
+tagbert's tokenizers read both as the same tokens.
 
 Parsing rules (``parse``):
 
@@ -190,6 +192,15 @@ def serialize(tags: TagsLike, *, sort: bool = False, rng: random.Random | None =
         rng.shuffle(items)
     return ";".join(f"{_escape_key(k)}={_escape_value(v)}" for k, v in items)
 
+
+
+def serialize_sdtagnet(tags: TagsLike) -> str:
+    """The tagset as SDTagNet's HD-map pipeline writes an element's tags: ``key: value, `` per
+    tag, in the given order, the last one included (``""`` for no tags). tagbert tokenizers read
+    it as the same tokens as :func:`serialize` (``tagbert.tokenizer.SDTAGNET_STEPS``)."""
+    if isinstance(tags, str) and not tags:
+        return ""
+    return "".join(f"{k}: {v}, " for k, v in Tagset.coerce(tags).pairs)
 
 
 def serialize_each(tagsets: Iterable[TagsLike]) -> list[str]:

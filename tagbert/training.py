@@ -101,6 +101,8 @@ def pretrain(cfg: RunConfig, *, resume: bool = False, progress: bool = True) -> 
     import torch
     from accelerate import PartialState
 
+    from .portable import portable_checkpoints_callback
+
     state = PartialState(cpu=not torch.cuda.is_available())  # else torchrun on CPUs looks single-process
     world, is_main = state.num_processes, state.is_main_process
     run = RunFolder.of(cfg)
@@ -112,7 +114,8 @@ def pretrain(cfg: RunConfig, *, resume: bool = False, progress: bool = True) -> 
     state.wait_for_everyone()
     _quiet(progress)
     trainer, model, has_val = build_trainer(cfg, run, world=world, is_main=is_main, progress=progress,
-                                            callbacks=[log_history_callback(run.train_log, is_main)], state=state)
+                                            callbacks=[log_history_callback(run.train_log, is_main),
+                                                       portable_checkpoints_callback()], state=state)
     started = time.time()
     trainer.train(resume_from_checkpoint=str(ckpt) if ckpt else None)
     seconds = time.time() - started
@@ -292,6 +295,7 @@ def _write_outputs(model, trainer, cfg: RunConfig, run: RunFolder, seconds: floa
     from .evaluation.probes import quick_probes
     from .evaluation.triplets import heldout_triplets
     from .io import atomic_path, write_text
+    from .portable import write_portable
 
     t = cfg.train
     rows = trainer.state.log_history
@@ -317,6 +321,7 @@ def _write_outputs(model, trainer, cfg: RunConfig, run: RunFolder, seconds: floa
     write_text(run.results, json.dumps(results, indent=2))
     with atomic_path(run.model, is_dir=True) as tmp:
         model.save(str(tmp), create_model_card=False)
+        write_portable(tmp, max_seq_length=cfg.model.max_seq_length)
         write_model_card(tmp, cfg, results, run)
         for extra in (run.loss_plot, run.train_log, run.pretrain_config):
             if extra.exists():

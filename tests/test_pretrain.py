@@ -102,6 +102,23 @@ def test_three_loaders_give_the_same_vector(tiny_run):
     assert main(["embed", "--model", path, "=no key"]) != 0
 
 
+@pytest.mark.slow
+@pytest.mark.parametrize("env", ["today", "sdtagnet"])
+def test_model_and_checkpoint_load_the_way_sdtagnet_loads_them(tiny_run, env, bundled_tagsets_path, tmp_path):
+    """The trained model folder and its last trainer checkpoint (SDTagNet points nlp_model_path
+    at one) through SDTagNet's calling convention, in today's and in SDTagNet's environment."""
+    from tagbert.tokenizer import unique_tagsets_with_sources
+
+    from ._sdtagnet import sdtagnet_python
+    from .test_sdtagnet import check_sdtagnet_client
+
+    run = tiny_run[0]
+    tagsets = unique_tagsets_with_sources(bundled_tagsets_path)[0]
+    python = sys.executable if env == "today" else sdtagnet_python()
+    for folder in (run / "model", sorted((run / "checkpoints").glob("checkpoint-*"))[-1]):
+        check_sdtagnet_client(python, folder, tagsets, tmp_path / folder.name)
+
+
 def test_resume_continues_from_checkpoint(tiny_run, tmp_path):
     run, _ = tiny_run
     proc = subprocess.run(pretrain_cmd(run, "--resume", "--set", "train.max_steps=40"),

@@ -243,8 +243,18 @@ def test_tokenizer_unchanged_below_the_cap(tagsets, tmp_path, name):
     from tagbert.tokenizer import train_tokenizer
 
     cfg = TokenizerConfig() if name == "default" else load_config("configs/base.yaml").tokenizer
+    from tokenizers import Tokenizer
+
+    from tagbert.tokenizer import SDTAGNET_STEPS, reads_sdtagnet_text
+
     report = train_tokenizer(tagsets, tmp_path / "tok", cfg, batch_rows=1000)
-    assert _sha(tmp_path / "tok" / "tokenizer.json") == GOLDEN_TOKENIZER[name]
+    # the golden digests predate the normaliser steps that read SDTagNet's text (issue #22): the
+    # folder has them, and without them it is the same file, byte for byte
+    data = json.loads((tmp_path / "tok" / "tokenizer.json").read_text(encoding="utf-8"))
+    assert reads_sdtagnet_text(data)
+    data["normalizer"]["normalizers"] = data["normalizer"]["normalizers"][:-len(SDTAGNET_STEPS)]
+    Tokenizer.from_str(json.dumps(data)).save(str(tmp_path / "without_step.json"), pretty=True)
+    assert _sha(tmp_path / "without_step.json") == GOLDEN_TOKENIZER[name]
     assert "train_tagsets_sampled_from" not in report
 
 

@@ -8,6 +8,13 @@ A model spec is a model folder (tagbert or any sentence-transformers folder) or 
 * ``bag-of-relevant-tags``: the same with irrelevant keys removed (vocabulary and inputs);
 * ``random-tagbert``: the architecture and tokenizer of the first model folder given (or
   ``build_model`` on the run's tokenizer) with freshly initialised weights.
+
+Every suite writes tagsets as tagbert's ``key=value;...`` text. A model folder is fed the text
+format it reads (:func:`folder_text_format`): tagbert's own for a folder with a tagbert tokenizer,
+SDTagNet's ``key: value, `` for any other folder (SDTagNet's own encoder was trained on it), so
+that a foreign checkpoint is scored fairly. ``SPEC@tagbert`` or ``SPEC@sdtagnet`` names the format
+(``tagbert eval tagbert-base tagbert-base@sdtagnet`` puts both side by side). The ``minilm``
+baseline reads tagbert's format, as it always has.
 """
 from __future__ import annotations
 
@@ -20,9 +27,10 @@ import numpy as np
 
 from ..errors import InputError
 from ..relevance import KeyMatcher
-from ..tags import Tagset, parse
+from ..tags import Tagset, parse, serialize_sdtagnet
 
 BASELINES = ("minilm", "bag-of-tags", "bag-of-relevant-tags", "random-tagbert")
+TEXT_FORMATS = ("tagbert", "sdtagnet")
 EmbedFn = Callable[[list[str]], np.ndarray]
 
 
@@ -128,12 +136,39 @@ def _display_name(folder: Path, taken: set[str]) -> str:
     return name
 
 
+def split_text_format(spec: str) -> tuple[str, str | None]:
+    """``"tagbert-base@sdtagnet"`` -> ``("tagbert-base", "sdtagnet")``; no suffix: ``(spec, None)``."""
+    base, sep, fmt = spec.rpartition("@")
+    return (base, fmt) if sep and base and fmt in TEXT_FORMATS else (spec, None)
+
+
+def folder_text_format(folder: Path) -> str:
+    """The text format a model folder reads: ``tagbert`` when its tokenizer is tagbert's (its
+    pre-tokeniser splits ``key=`` at each ``;``; tokenizers with the SDTagNet step read both
+    formats as one), else ``sdtagnet``."""
+    import json
+
+    from ..tokenizer import PRE_TOKEN_PATTERN
+
+    try:
+        tok = json.loads((folder / "tokenizer.json").read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return "sdtagnet"
+    ours = json.dumps(PRE_TOKEN_PATTERN)[1:-1]  # as it stands inside the JSON text
+    return "tagbert" if ours in json.dumps(tok.get("pre_tokenizer")) else "sdtagnet"
+
+
+def _as_sdtagnet(embed: EmbedFn) -> EmbedFn:
+    return lambda texts: embed([serialize_sdtagnet(parse(t)) for t in texts])
+
+
 def checked_model_folder(spec: str) -> Path | None:
     """The model folder a spec names, after the folder checks (None for a baseline); an unknown
     bare name is a one-line InputError."""
     from ..checks import check_model_folder
     from ..pretrained import SHIPPED
 
+    spec = split_text_format(spec)[0]
     if spec in BASELINES:
         return None
     p = Path(spec)
@@ -169,9 +204,13 @@ def resolve_models(specs: list[str], *, vocabulary_tagsets: list[Tagset] | None 
             m = EvalModel("random-tagbert", _st_embed(random_tagbert(first, run_dir, seed), progress=progress))
         else:
             quiet_transformers()
-            folder = resolve_model(s)
-            name = s if s in SHIPPED else _display_name(folder, taken)
-            m = EvalModel(name, _st_embed(load_model(folder), progress=progress), folder)
+            spec, fmt = split_text_format(s)
+            folder = resolve_model(spec)
+            name = spec if spec in SHIPPED else _display_name(folder, taken)
+            embed = _st_embed(load_model(folder), progress=progress)
+            if (fmt or folder_text_format(folder)) == "sdtagnet":
+                embed = _as_sdtagnet(embed)
+            m = EvalModel(name + (f"@{fmt}" if fmt else ""), embed, folder)
         if m.name in taken:
             raise InputError(f"model {s!r} given twice")
         taken.add(m.name)
