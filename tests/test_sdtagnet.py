@@ -184,3 +184,21 @@ def test_eval_feeds_each_folder_the_format_it_reads():
     assert (ours.name, theirs.name) == ("tagbert-base", "tagbert-base@sdtagnet")
     texts = ["highway=primary;lanes=2;oneway=yes", "amenity=cafe;name=Kahvila"]
     np.testing.assert_allclose(ours.embed(texts), theirs.embed(texts), atol=1e-5)
+
+
+def test_every_folder_tagbert_saves_is_in_the_portable_layout(tmp_path, untrained_model):
+    """TagEncoder.save_pretrained (a fine-tuned encoder) and a tokenizer folder are written in
+    the layout SDTagNet's environment reads (the client tests load tagbert-base, a trained model
+    and a checkpoint in both environments)."""
+    from tagbert.encoder import TagEncoder
+
+    out = TagEncoder.from_pretrained(untrained_model, freeze=False).save_pretrained(tmp_path / "tuned")
+    modules = json.loads((out / "modules.json").read_text())
+    assert [m["type"] for m in modules] == ["sentence_transformers.models.Transformer",
+                                            "sentence_transformers.models.Pooling"]
+    assert json.loads((out / "sentence_bert_config.json").read_text()) == {"max_seq_length": 32, "do_lower_case": False}
+    assert json.loads((out / "1_Pooling" / "config.json").read_text())["pooling_mode_cls_token"] is True
+    for folder in (out, untrained_model.parent / "tokenizer"):
+        cfg = json.loads((folder / "tokenizer_config.json").read_text())
+        assert cfg["tokenizer_class"] == "PreTrainedTokenizerFast" and "token_type_ids" in cfg["model_input_names"]
+        assert reads_sdtagnet_text(json.loads((folder / "tokenizer.json").read_text()))
