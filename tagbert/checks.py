@@ -81,12 +81,19 @@ def check_output_file(path: str | os.PathLike) -> Path:
     return p
 
 
-def check_output_folder(path: str | os.PathLike) -> Path:
-    """An output folder may replace a folder, never a file, and its parent must be (or become) a folder."""
+def check_output_folder(path: str | os.PathLike, kind: str | None = None, *, overwrite: bool = False) -> Path:
+    """An output folder is never a file, and its parent must be (or become) a folder. With a
+    ``kind`` (a folder tagbert replaces whole), the rule of :func:`tagbert.io.check_replaceable`:
+    only a missing or empty folder or tagbert's own output of that kind, unless ``overwrite``.
+    Without one (``prepare``'s run folder, ``eval -o``) files that are not tagbert's are kept."""
     p = Path(path)
     if p.exists() and not p.is_dir():
         raise InputError(f"{p}: is a file, not a folder; give a folder for the output")
     _check_parent(p)
+    if kind is not None:
+        from .io import check_replaceable
+
+        check_replaceable(p, kind, overwrite=overwrite)
     return p
 
 

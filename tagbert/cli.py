@@ -63,8 +63,8 @@ def cmd_tokenizer(args) -> int:
     from .tokenizer import train_tokenizer
 
     cfg = _config(args, {"tokenizer.vocab_size": args.vocab_size, "tokenizer.whole_tags": args.whole_tags})
-    check_output_folder(args.output)
-    report = train_tokenizer(args.tagsets, args.output, cfg.tokenizer)
+    check_output_folder(args.output, "tokenizer", overwrite=args.overwrite)
+    report = train_tokenizer(args.tagsets, args.output, cfg.tokenizer, overwrite=args.overwrite)
     print(json.dumps(report, indent=2))
     return 0
 
@@ -76,10 +76,10 @@ def cmd_pairs(args) -> int:
 
     cfg = _config(args, {"pairs.pairs_per_group": args.pairs_per_group, "pairs.val_fraction": args.val_fraction,
                          "pairs.seed": args.seed, "pairs.hard_negatives": True if args.hard_negatives else None})
-    check_output_folder(args.output)
+    check_output_folder(args.output, "pairs", overwrite=args.overwrite)
     matcher = KeyMatcher.of_run(cfg)
     report = build_pairs(args.tagsets, args.output, cfg.pairs, matcher, generator=pairs_generator(cfg, matcher),
-                         memory_limit=args.memory_limit, temp_directory=args.temp_dir)
+                         memory_limit=args.memory_limit, temp_directory=args.temp_dir, overwrite=args.overwrite)
     print(json.dumps(report, indent=2))
     return 0
 
@@ -88,8 +88,8 @@ def cmd_prepare(args) -> int:
     from .prepare import prepare
 
     cfg = _config(args)
-    check_output_folder(cfg.data.out_dir)
-    summary = prepare(cfg, progress=not args.quiet)
+    check_output_folder(cfg.data.out_dir)  # the run folder keeps other files; its parts follow the rule
+    summary = prepare(cfg, progress=not args.quiet, overwrite=args.overwrite)
     print(summary.to_text())
     return 0
 
@@ -192,8 +192,9 @@ def cmd_index(args) -> int:
     from .embedding import default_model_path
     from .neighbors import build_index
 
+    check_output_folder(args.output, "index", overwrite=args.overwrite)
     index = build_index(args.corpus, args.model or str(default_model_path()), args.output,
-                        progress=not args.quiet)
+                        progress=not args.quiet, overwrite=args.overwrite)
     print(f"indexed {len(index.texts):,} tagsets ({index.embeddings.shape[1]} dims, model {index.meta['model']}) "
           f"into {index.folder}")
     return 0
@@ -238,6 +239,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--vocab-size", type=int, default=None, help="overrides tokenizer.vocab_size")
     p.add_argument("--whole-tags", choices=("none", "numbers", "all"), default=None,
                    help="overrides tokenizer.whole_tags: which tags are single words (numbers: lanes=2, oneway=yes)")
+    p.add_argument("--overwrite", action="store_true",
+                   help="replace the output folder even if it is not a previous output of this command")
     _add_config_args(p)
     p.set_defaults(func=cmd_tokenizer)
 
@@ -251,6 +254,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--memory-limit", default=None, help="DuckDB memory limit of the grouping, e.g. 1GB (the default)")
     p.add_argument("--temp-dir", default=None, help="where DuckDB spills and the intermediate files go "
                                                      "(default: a temporary folder)")
+    p.add_argument("--overwrite", action="store_true",
+                   help="replace the output folder even if it is not a previous output of this command")
     _add_config_args(p)
     p.set_defaults(func=cmd_pairs)
 
@@ -308,11 +313,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("corpus", help="tagsets Parquet (tagbert extract), OSM file, or 'bundled'")
     p.add_argument("--model", default=None, help="tagbert-base, a model folder or a baseline (default: $TAGBERT_MODEL or tagbert-base)")
     p.add_argument("-o", "--output", required=True, help="index folder to write")
+    p.add_argument("--overwrite", action="store_true",
+                   help="replace the output folder even if it is not a previous output of this command")
     p.add_argument("-q", "--quiet", action="store_true")
     p.set_defaults(func=cmd_index)
 
     p = sub.add_parser("prepare", help="the data pipeline end to end: extract, tokenizer, pairs")
     p.add_argument("-q", "--quiet", action="store_true")
+    p.add_argument("--overwrite", action="store_true",
+                   help="replace the run's tokenizer/ and pairs/ folders even if they are not tagbert's")
     _add_config_args(p)
     p.set_defaults(func=cmd_prepare)
     return parser
@@ -332,7 +341,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.debug:
             raise
         print(f"tagbert {args.command}: error: {error_line(e)}", file=sys.stderr)
-        return 1
+        return 2
     except KeyboardInterrupt:
         print(f"tagbert {args.command}: interrupted", file=sys.stderr)
         return 130

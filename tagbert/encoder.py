@@ -113,6 +113,6 @@ class TagEncoder(nn.Module):
         """Write a sentence-transformers folder (safetensors), atomically."""
         from .io import atomic_path
 
-        with atomic_path(path, is_dir=True) as tmp:
+        with atomic_path(path, is_dir=True, kind="model") as tmp:
             self.st.save(str(tmp), create_model_card=False, safe_serialization=True)
         return Path(path)

@@ -16,6 +16,11 @@ class InputError(TagbertError):
     """An input file is missing, unreadable, empty, corrupt or of the wrong format."""
 
 
+class OutputError(TagbertError):
+    """An output cannot be written where it was asked to (no permission, a full disk) or would
+    replace something that is not tagbert's own output."""
+
+
 class ConfigError(TagbertError):
     """A run config has unknown keys, wrong types or impossible values."""
 

@@ -240,6 +240,9 @@ def extract_tagsets(inputs: Iterable[str | os.PathLike], *, progress: bool = Fal
         raise InputError("no input files given")
     for p in paths:  # every input checked before the first one is read (a long run fails early)
         _check_input_file(p)
+    from .extract_duckdb import check_options
+
+    check_options(memory_limit=memory_limit, temp_directory=temp_directory)  # under every reader
     names = [p.name for p in paths]
     if reader != "pyosmium":
         table = _duckdb_table(paths, names, reader == "duckdb", progress=progress, threads=threads,
@@ -265,14 +268,12 @@ def _duckdb_table(paths: list[Path], names: list[str], required: bool, **kw) -> 
                    "the DuckDB reader needs the packages duckdb and duckdb-extension-spatial (pinned in pyproject.toml)")
             raise InputError(why + "; use --reader pyosmium")
         return None
-    import duckdb
-
     kw["memory_limit"] = kw.get("memory_limit") or ddb.DEFAULT_MEMORY_LIMIT
     try:
         return ddb.count_tagsets(paths, SCHEMA.with_metadata(_metadata(names)), **kw)
     except ddb.NoTaggedObjects as e:
         raise InputError(f"{e.args[0]}: no tagged objects (no node, way or relation has a tag)") from None
-    except (duckdb.Error, ResourceError):
+    except (ddb.DuckDBFailed, ResourceError):
         if required:
             raise
         return None  # pyosmium reads it again and names the problem (or reads what DuckDB could not)
@@ -362,9 +363,46 @@ def _unreadable(path: Path, e: BaseException) -> InputError:
     return InputError(f"{path}: not a readable Parquet file [{' '.join(str(e).split())}]")
 
 
-def _checked(table: pa.Table, path: Path) -> pa.Table:
-    """``table`` (the six columns, or a part of the file's rows) cast to the tagsets schema, after
-    the value checks: no missing values, as many keys as values, count = nodes + ways + relations."""
+def _first(mask) -> int:
+    """The index of the first true value of a boolean array (-1 for none)."""
+    import pyarrow.compute as pc
+
+    return int(pc.index(mask, True).as_py())
+
+
+def check_tag_lists(table: pa.Table, path: str | Path, first_row: int = 0) -> None:
+    """The one check of tagset rows, for every reader of tagsets: every ``keys`` and ``values``
+    list is there and has as many elements as the other, and no element is missing. Vectorised
+    (a few passes over the lists' lengths and validity bits). The error names ``path`` and the
+    first bad row (counted from 1; ``first_row`` rows come before ``table``)."""
+    import pyarrow.compute as pc
+
+    keys, values = table.column("keys"), table.column("values")
+    if not table.num_rows:
+        return
+    problems = []
+    for name, col in (("keys", keys), ("values", values)):
+        if col.null_count:
+            problems.append((_first(pc.is_null(col)), f"has no {name} list (null)"))
+    nk, nv = pc.list_value_length(keys), pc.list_value_length(values)
+    differ = pc.fill_null(pc.not_equal(nk, nv), False)
+    if pc.any(differ).as_py():
+        problems.append((_first(differ), "has a different number of keys and values"))
+    for name, col in (("keys", keys), ("values", values)):
+        flat = pc.list_flatten(col)
+        if flat.null_count:
+            parents = pc.list_parent_indices(col)
+            at = _first(pc.is_null(flat))
+            problems.append((int(parents[at].as_py()), f"has a missing (null) {name[:-1]}"))
+    if problems:
+        row, what = min(problems)
+        raise InputError(f"{path}: row {first_row + row + 1} {what}; not a valid tagsets table")
+
+
+def _checked(table: pa.Table, path: Path, first_row: int = 0) -> pa.Table:
+    """``table`` (the six columns, or a part of the file's rows starting at ``first_row``) cast
+    to the tagsets schema, after the value checks: no missing values (no list element either),
+    as many keys as values (:func:`check_tag_lists`), count = nodes + ways + relations."""
     import pyarrow.compute as pc
 
     meta = table.schema.metadata
@@ -372,13 +410,12 @@ def _checked(table: pa.Table, path: Path) -> pa.Table:
         table = table.cast(SCHEMA.with_metadata(meta) if meta else SCHEMA)
     except (pa.ArrowException, ValueError) as e:
         raise InputError(f"{path}: columns cannot be read as the tagsets schema [{e}]") from None
-    for name in COLUMNS:
+    check_tag_lists(table, path, first_row)
+    for name in COLUMNS[2:]:
         if table.column(name).null_count:
-            raise InputError(f"{path}: column {name!r} has missing values")
+            raise InputError(f"{path}: column {name!r} has missing values "
+                             f"(row {first_row + _first(pc.is_null(table.column(name))) + 1})")
     if table.num_rows:
-        if not pc.all(pc.equal(pc.list_value_length(table.column("keys")),
-                               pc.list_value_length(table.column("values")))).as_py():
-            raise InputError(f"{path}: a row has a different number of keys and values")
         by_type = pc.add(pc.add(table.column("nodes"), table.column("ways")), table.column("relations"))
         if not pc.all(pc.equal(table.column("count"), by_type)).as_py():
             raise InputError(f"{path}: a row's count is not nodes + ways + relations")
@@ -405,10 +442,12 @@ def iter_tagset_batches(path: str | os.PathLike, *, batch_rows: int = 1 << 15,
     pf = open_tagsets(path)
     path = Path(path)
     extra = [c for c in extra if c in pf.schema_arrow.names]
+    row = 0
     try:
         for batch in pf.iter_batches(batch_size=batch_rows, columns=list(COLUMNS) + extra):
             table = pa.Table.from_batches([batch])
-            checked = _checked(table.select(list(COLUMNS)), path)
+            checked = _checked(table.select(list(COLUMNS)), path, row)
+            row += table.num_rows
             for name in extra:
                 checked = checked.append_column(name, table.column(name))
             yield checked
@@ -456,23 +495,20 @@ def merge(parts: Iterable[str | os.PathLike], output: str | os.PathLike, *, thre
     one, out of core in DuckDB (:func:`tagbert.extract_duckdb.merge_files`), written atomically.
     Equals extracting every region's file at once, metadata included (input names in part order);
     :func:`merge_tagsets` is the same in memory."""
-    import pyarrow.parquet as pq
-
     t0 = time.perf_counter()
     paths = [Path(p) for p in parts]
     if not paths:
         raise InputError("no parts given")
+    from . import extract_duckdb as ddb
+
+    ddb.check_options(memory_limit=memory_limit, temp_directory=temp_directory)
     names: list[str] = []
     for p in paths:  # every part checked (and its input names read) before the merge starts
-        check_input_file(p, "a tagsets Parquet")
-        try:
-            schema = pq.read_schema(p)
-        except Exception as e:  # noqa: BLE001  (pyarrow raises several types for a bad file)
-            raise InputError(f"{p}: not a readable Parquet file [{' '.join(str(e).split())}]") from None
-        _check_schema(schema, p)
-        names.extend(input_names(schema.empty_table()))
+        names.extend(input_names(open_tagsets(p).schema_arrow.empty_table()))
+    for p in paths:  # every row too (a damaged page, a null, unequal lists): the merge writes only valid rows
+        for _ in iter_tagset_batches(p, batch_rows=1 << 16):
+            pass
     out_schema = SCHEMA.with_metadata(_metadata(names))
-    from . import extract_duckdb as ddb
 
     output = Path(output)
     with atomic_path(output) as tmp:

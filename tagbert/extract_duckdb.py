@@ -20,16 +20,15 @@ from __future__ import annotations
 
 import contextlib
 import os
-import shutil
-import tempfile
 from pathlib import Path
 
 import pyarrow as pa
 import pyarrow.compute  # noqa: F401  (pa.compute in merge_files)
 
-from .errors import ResourceError
+from .errors import InputError, ResourceError
 
-__all__ = ["available", "extension_path", "count_tagsets", "merge_files", "DEFAULT_MEMORY_LIMIT", "DuckDBUnavailable", "NoTaggedObjects", "session"]
+__all__ = ["available", "extension_path", "count_tagsets", "merge_files", "DEFAULT_MEMORY_LIMIT", "DuckDBUnavailable", "DuckDBFailed", "NoTaggedObjects", "session",
+           "check_options"]
 
 DEFAULT_MEMORY_LIMIT = "2GB"
 
@@ -66,36 +65,83 @@ def available() -> bool:
     return True
 
 
+class DuckDBFailed(InputError):
+    """DuckDB could not read the input (corrupt, truncated or of another format): one line."""
+
+
+def _first_line(e: BaseException) -> str:
+    text = str(e).strip().splitlines()
+    return " ".join(text[0].split()) if text else type(e).__name__
+
+
+def check_options(*, memory_limit: str | None = None, temp_directory: str | os.PathLike | None = None) -> None:
+    """``--memory-limit`` and ``--temp-dir`` as DuckDB would take them, checked before any work
+    (whichever reader runs): a size DuckDB parses, an existing folder where files can be made."""
+    if memory_limit is not None:
+        try:
+            import duckdb
+        except ImportError:
+            duckdb = None
+        if duckdb is not None:
+            try:
+                duckdb.connect(config={"memory_limit": str(memory_limit)}).close()
+            except duckdb.Error as e:
+                raise InputError(f"--memory-limit {memory_limit!r}: not a memory size ({_first_line(e)}); "
+                                 f"give one such as 2GB or 512MB") from None
+    if temp_directory is not None:
+        t = Path(temp_directory)
+        if not t.exists():
+            raise InputError(f"--temp-dir {t}: no such folder")
+        if not t.is_dir():
+            raise InputError(f"--temp-dir {t}: is a file, not a folder")
+        if not os.access(t, os.W_OK | os.X_OK):
+            raise InputError(f"--temp-dir {t}: permission denied (files cannot be made in it)")
+
+
 @contextlib.contextmanager
 def session(*, threads: int | None = None, memory_limit: str = DEFAULT_MEMORY_LIMIT,
-            temp_directory: str | os.PathLike | None = None, progress: bool = False, spatial: bool = True):
-    """A DuckDB connection under ``memory_limit`` and ``threads`` that spills to ``temp_directory``
-    (default: a temporary folder, removed afterwards), with the spatial extension loaded (its
-    signature checked) when ``spatial``; closed on exit."""
+            temp_directory: str | os.PathLike | None = None, progress: bool = False, spatial: bool = True,
+            reading: str | None = None, what: str = "input", threads_option: bool = True):
+    """A DuckDB connection under ``memory_limit`` and ``threads`` that spills to a private folder
+    in ``temp_directory`` (default: the system's temporary folder), removed on every exit (and
+    the ones killed runs left are removed by the next), with the spatial extension loaded (its
+    signature checked) when ``spatial``; closed on exit.
+
+    Every DuckDB error becomes one line: out of memory a ResourceError (naming ``--threads`` only
+    where the command has it, ``threads_option``), a bad option an InputError, anything else a
+    :class:`DuckDBFailed` naming ``reading`` (the input DuckDB reads)."""
     import duckdb
 
-    own_tmp = temp_directory is None
-    tmp = Path(tempfile.mkdtemp(prefix="tagbert-duckdb-")) if own_tmp else Path(temp_directory)
-    config = {"threads": threads or os.cpu_count() or 1, "memory_limit": memory_limit,
-              "temp_directory": str(tmp), "allow_unsigned_extensions": False,
-              "autoinstall_known_extensions": False, "autoload_known_extensions": False,
-              "preserve_insertion_order": False}
-    try:
+    from .io import scratch_dir
+
+    check_options(memory_limit=memory_limit, temp_directory=temp_directory)
+    with scratch_dir("tagbert-duckdb", temp_directory) as tmp:
+        config = {"threads": threads or os.cpu_count() or 1, "memory_limit": memory_limit,
+                  "temp_directory": str(tmp), "allow_unsigned_extensions": False,
+                  "autoinstall_known_extensions": False, "autoload_known_extensions": False,
+                  "preserve_insertion_order": False}
         ext = extension_path() if spatial else None
-        con = duckdb.connect(config=config)
+        try:
+            con = duckdb.connect(config=config)
+        except duckdb.Error as e:
+            raise InputError(f"DuckDB refused its settings ({_first_line(e)})") from None
         try:
             con.execute(f"SET enable_progress_bar = {'true' if progress else 'false'}")
             if ext is not None:
                 con.execute(f"LOAD {_sql_string(ext)}")
             yield con
         except duckdb.OutOfMemoryException as e:
+            more = " or fewer --threads" if threads_option else ""
             raise ResourceError(f"DuckDB ran out of memory under memory_limit={memory_limit}, "
-                                f"threads={config['threads']}; give a larger --memory-limit or fewer --threads") from e
+                                f"threads={config['threads']}; give a larger --memory-limit{more}") from e
+        except duckdb.Error as e:
+            line = _first_line(e)
+            if "temp" in line.lower() and ("directory" in line.lower() or "file" in line.lower()):
+                where = temp_directory if temp_directory is not None else tmp.parent
+                raise ResourceError(f"DuckDB could not spill to {where} ({line}); give another --temp-dir") from None
+            raise DuckDBFailed(f"{reading or 'DuckDB'}: not a readable {what} (DuckDB: {line})") from None
         finally:
             con.close()
-    finally:
-        if own_tmp:
-            shutil.rmtree(tmp, ignore_errors=True)
 
 
 def _sql_string(value: str | os.PathLike) -> str:
@@ -106,10 +152,11 @@ def count_tagsets(paths: list[Path], schema: pa.Schema, *, threads: int | None =
                   memory_limit: str = DEFAULT_MEMORY_LIMIT, temp_directory: str | os.PathLike | None = None,
                   progress: bool = False) -> pa.Table:
     """The tagsets table (``schema``, rows in the extract's order) of the PBF files ``paths``,
-    counted inside DuckDB. Raises ``duckdb.Error`` on unreadable input, and
+    counted inside DuckDB. Raises :class:`DuckDBFailed` on unreadable input, and
     :class:`DuckDBUnavailable` without DuckDB."""
+    reading = str(paths[0]) if len(paths) == 1 else "one of " + ", ".join(str(p) for p in paths)
     with session(threads=threads, memory_limit=memory_limit, temp_directory=temp_directory,
-                 progress=progress) as con:
+                 progress=progress, reading=reading, what="PBF file") as con:
         for p in paths:  # a file without tagged objects is an error, as in the pyosmium reader
             if con.execute(f"SELECT 1 FROM ST_ReadOSM({_sql_string(p)}) WHERE kind IN ('node', 'way', "
                            f"'relation') AND cardinality(tags) > 0 LIMIT 1").fetchone() is None:
@@ -144,6 +191,8 @@ def merge_files(paths: list[Path], out: Path, schema: pa.Schema, *, threads: int
     the output's metadata. Returns the row and object counts."""
     import pyarrow.parquet as pq
 
+    from .extract import check_tag_lists
+
     files = "[" + ", ".join(_sql_string(p) for p in paths) + "]"
     query = f"""
         WITH parts AS (
@@ -157,12 +206,15 @@ def merge_files(paths: list[Path], out: Path, schema: pa.Schema, *, threads: int
                (nodes + ways + relations)::BIGINT AS count, nodes, ways, relations
         FROM grouped ORDER BY count DESC, tagset ASC"""
     rows = objects = 0
-    with session(threads=threads, memory_limit=memory_limit, temp_directory=temp_directory, spatial=False) as con:
+    reading = str(paths[0]) if len(paths) == 1 else "one of " + ", ".join(str(p) for p in paths)
+    with session(threads=threads, memory_limit=memory_limit, temp_directory=temp_directory, spatial=False,
+                 reading=reading, what="tagsets Parquet") as con:
         reader = con.execute(query).fetch_record_batch(batch_rows)
         with pq.ParquetWriter(out, schema, compression="zstd") as writer:
             for batch in reader:
                 table = pa.Table.from_batches([batch])
                 table = pa.table([table.column(n).cast(schema.field(n).type) for n in schema.names], schema=schema)
+                check_tag_lists(table, out, rows)  # never a row that the readers would refuse
                 writer.write_table(table)
                 rows += table.num_rows
                 objects += pa.compute.sum(table.column("count")).as_py() or 0

@@ -47,8 +47,44 @@ def expand_inputs(inputs: list[str | os.PathLike]) -> list[Path]:
     return out
 
 
+MARKER_PREFIX = ".tagbert-"
+
+
+def marker_name(kind: str) -> str:
+    """The marker file that says a folder is tagbert's output of ``kind`` (``.tagbert-index``)."""
+    return MARKER_PREFIX + kind
+
+
+def check_replaceable(dest: str | os.PathLike, kind: str, *, overwrite: bool = False) -> Path:
+    """The one rule for every output folder: ``dest`` may be replaced when it is missing, empty,
+    or a previous output of the same ``kind`` (its marker file ``.tagbert-KIND`` says so), or
+    when the user said ``overwrite``. A file at ``dest`` is never replaced. Anything else is a
+    one-line InputError naming the path, raised before any work."""
+    from .errors import InputError
+
+    dest = Path(dest)
+    if not (dest.exists() or dest.is_symlink()):
+        return dest
+    if not dest.is_dir():
+        raise InputError(f"{dest}: is a file, not a folder; give a folder for the output")
+    if overwrite:
+        return dest
+    try:
+        entries = os.listdir(dest)
+    except OSError as e:
+        raise InputError(f"{dest}: cannot list the folder ({e.strerror or e})") from None
+    if not entries or marker_name(kind) in entries:
+        return dest
+    other = sorted(e[len(MARKER_PREFIX):] for e in entries if e.startswith(MARKER_PREFIX))
+    what = f"a tagbert {other[0]} folder, not a {kind} folder" if other else \
+        f"not empty and not a tagbert {kind} folder ({len(entries)} entr{'y' if len(entries) == 1 else 'ies'})"
+    raise InputError(f"{dest}: {what}; tagbert replaces only its own output: choose another path "
+                     f"or give --overwrite to replace it")
+
+
 @contextlib.contextmanager
-def atomic_path(dest: str | os.PathLike, *, is_dir: bool = False) -> Iterator[Path]:
+def atomic_path(dest: str | os.PathLike, *, is_dir: bool = False, kind: str | None = None,
+                overwrite: bool = False) -> Iterator[Path]:
     """Yield a temporary path next to ``dest``; on success it replaces ``dest`` in one rename.
 
     On any exception (KeyboardInterrupt included) the temporary file or folder is removed and
@@ -59,21 +95,35 @@ def atomic_path(dest: str | os.PathLike, *, is_dir: bool = False) -> Iterator[Pa
     ``.NAME.PID.XXXXXXXX.tmp`` / ``.old``, that no reader opens; leftovers of a killed process are
     removed by the next successful write of the same ``dest``. The result gets the usual
     permissions (``0o666`` / ``0o777`` less the umask), not the private ones of a temporary file.
+
+    A folder with a ``kind`` follows :func:`check_replaceable` (checked before the work starts)
+    and gets its marker file. An OSError about the temporary entry (a full disk, no permission)
+    is raised as an OutputError naming ``dest``.
     """
     dest = Path(dest)
-    dest.parent.mkdir(parents=True, exist_ok=True)
+    if is_dir and kind is not None:
+        check_replaceable(dest, kind, overwrite=overwrite)
+    try:
+        dest.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise _output_error(dest, e, None) from e
     prefix = f"{_head(dest)}.{os.getpid()}."
-    if is_dir:
-        tmp = Path(tempfile.mkdtemp(prefix=prefix, suffix=".tmp", dir=dest.parent))
-    else:
-        fd, name = tempfile.mkstemp(prefix=prefix, suffix=".tmp", dir=dest.parent)
-        os.close(fd)
-        tmp = Path(name)
+    try:
+        if is_dir:
+            tmp = Path(tempfile.mkdtemp(prefix=prefix, suffix=".tmp", dir=dest.parent))
+        else:
+            fd, name = tempfile.mkstemp(prefix=prefix, suffix=".tmp", dir=dest.parent)
+            os.close(fd)
+            tmp = Path(name)
+    except OSError as e:
+        raise _output_error(dest, e, None) from e
     with _LOCK:
         _IN_PROGRESS.add(str(tmp))
     try:
         try:
             yield tmp
+            if is_dir and kind is not None:
+                (tmp / marker_name(kind)).write_text(f"tagbert {kind} folder\n", encoding="utf-8")
             _set_default_mode(tmp, is_dir)
             if is_dir and (dest.exists() or dest.is_symlink()):
                 if _exchange(tmp, dest):  # tmp now holds the old folder
@@ -82,6 +132,12 @@ def atomic_path(dest: str | os.PathLike, *, is_dir: bool = False) -> Iterator[Pa
                     _replace_dir(tmp, dest)
             else:
                 os.replace(tmp, dest)
+        except OSError as e:
+            _remove(tmp)
+            err = _output_error(dest, e, tmp)
+            if err is e:
+                raise
+            raise err from e
         except BaseException:
             _remove(tmp)
             raise
@@ -89,6 +145,49 @@ def atomic_path(dest: str | os.PathLike, *, is_dir: bool = False) -> Iterator[Pa
         with _LOCK:
             _IN_PROGRESS.discard(str(tmp))
     _remove_stale_siblings(dest)
+
+
+_SCRATCH = re.compile(r"-(\d+)-[A-Za-z0-9_]+")  # after the prefix: -PID-XXXXXXXX
+
+
+@contextlib.contextmanager
+def scratch_dir(prefix: str, parent: str | os.PathLike | None = None) -> Iterator[Path]:
+    """A private working folder ``PREFIX-PID-XXXXXXXX`` in ``parent`` (default: the system's
+    temporary folder), removed on every exit; the ones that killed runs left there (their process
+    is gone) are removed first."""
+    root = Path(parent) if parent is not None else Path(tempfile.gettempdir())
+    try:
+        for p in root.iterdir():
+            m = _SCRATCH.fullmatch(p.name[len(prefix):]) if p.name.startswith(prefix) else None
+            if m is not None and int(m.group(1)) != os.getpid() and not _pid_alive(int(m.group(1))):
+                _remove(p)
+    except OSError:
+        pass
+    tmp = Path(tempfile.mkdtemp(prefix=f"{prefix}-{os.getpid()}-", dir=root))
+    try:
+        yield tmp
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
+# errors of writing an output (not of reading an input) even when the library names no file
+_WRITE_ERRNOS = {errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.EFBIG}
+
+
+def _output_error(dest: Path, e: OSError, tmp: Path | None) -> OSError | BaseException:
+    """``e`` as an OutputError naming ``dest`` when it is about writing ``dest`` (its temporary
+    entry, its parent, or a full disk), else ``e`` itself (an input's error keeps its own name)."""
+    from .errors import OutputError
+
+    name = str(e.filename) if e.filename is not None else None
+    ours = name is None and (e.errno in _WRITE_ERRNOS or tmp is None)
+    if name is not None:
+        ours = tmp is not None and (name == str(tmp) or name.startswith(str(tmp) + os.sep))
+        ours = ours or tmp is None or name == str(dest) or (e.errno in _WRITE_ERRNOS)
+    if not ours:
+        return e
+    reason = e.strerror or str(e)
+    return OutputError(f"{dest}: cannot write the output ({reason[:1].lower()}{reason[1:]})")
 
 
 def write_text(dest: str | os.PathLike, text: str) -> Path:

@@ -166,14 +166,16 @@ class NeighborIndex:
 
 
 def build_index(corpus: str | os.PathLike | None, model: str, out_dir: str | os.PathLike, *,
-                progress: bool = False, embed=None) -> NeighborIndex:
-    """Embed ``corpus`` with ``model`` and write an index folder at ``out_dir`` (atomically)."""
+                progress: bool = False, embed=None, overwrite: bool = False) -> NeighborIndex:
+    """Embed ``corpus`` with ``model`` and write an index folder at ``out_dir`` (atomically; an
+    existing folder only if it is an index folder, empty, or ``overwrite``)."""
     import faiss
     import pyarrow as pa
     import pyarrow.parquet as pq
 
-    from .io import atomic_path
+    from .io import atomic_path, check_replaceable
 
+    check_replaceable(out_dir, "index", overwrite=overwrite)  # before the embedding
     texts = _corpus_texts(corpus)
     embed = embed or _embedder(model, texts, progress)
     emb = unit(embed(texts))
@@ -182,7 +184,7 @@ def build_index(corpus: str | os.PathLike | None, model: str, out_dir: str | os.
     meta = {"format": FORMAT, "model": str(model), "model_fingerprint": model_fingerprint(model),
             "corpus": str(corpus) if corpus is not None else "bundled",
             "corpus_fingerprint": corpus_fingerprint(corpus), "count": len(texts), "dim": int(emb.shape[1])}
-    with atomic_path(out_dir, is_dir=True) as tmp:
+    with atomic_path(out_dir, is_dir=True, kind="index", overwrite=overwrite) as tmp:
         pq.write_table(pa.table({"text": pa.array(texts, pa.string())}), tmp / "texts.parquet")
         np.save(tmp / "embeddings.npy", emb)
         faiss.write_index(index, str(tmp / "index.faiss"))

@@ -31,8 +31,6 @@ import hashlib
 import json
 import random
 import re
-import shutil
-import tempfile
 from collections import defaultdict
 from collections.abc import Iterable, Sequence
 from dataclasses import asdict, dataclass, field
@@ -760,7 +758,7 @@ def _release_arrow_memory() -> None:
 
 def build_pairs(tagsets_path: str | Path, out_dir: str | Path, cfg: PairsConfig | None = None,
                 matcher: KeyMatcher | None = None, *, generator=None, batch_rows: int = 1 << 15, memory_limit: str | None = None, threads: int | None = None,
-                temp_directory: str | Path | None = None) -> dict:
+                temp_directory: str | Path | None = None, overwrite: bool = False) -> dict:
     """Read an extract (or a corpus), group, sample pairs, split by group, write the pair dataset
     folder. ``generator`` (an :class:`~tagbert.irrelevant_tags.IrrelevantTagGenerator`) is used
     for ``generated_irrelevant`` / ``anchor_irrelevant``; the default generator uses every family.
@@ -777,15 +775,18 @@ def build_pairs(tagsets_path: str | Path, out_dir: str | Path, cfg: PairsConfig 
         from .irrelevant_tags import IrrelevantTagGenerator
 
         generator = IrrelevantTagGenerator(matcher)
-    open_tagsets(tagsets_path)  # a bad input fails here, before any work
-    work = Path(tempfile.mkdtemp(prefix="tagbert-pairs-", dir=temp_directory))
-    try:
-        with atomic_path(out_dir, is_dir=True) as tmp:
+    from .io import check_replaceable, scratch_dir
+
+    open_tagsets(tagsets_path)  # a bad input, option or output fails here, before any work
+    ddb.check_options(memory_limit=memory_limit, temp_directory=temp_directory)
+    check_replaceable(out_dir, "pairs", overwrite=overwrite)
+    with scratch_dir("tagbert-pairs", temp_directory) as work:
+        with atomic_path(out_dir, is_dir=True, kind="pairs", overwrite=overwrite) as tmp:
             members = work / "members.parquet"
             n_tagsets, dropped = _members_file(tagsets_path, matcher, members, batch_rows, names=bool(cfg.swap_names))
             _release_arrow_memory()
-            with ddb.session(threads=threads, memory_limit=memory_limit or "1GB", temp_directory=work / "duckdb",
-                             spatial=False) as con:
+            with ddb.session(threads=threads, memory_limit=memory_limit or "1GB", temp_directory=work,
+                             spatial=False, threads_option=False) as con:
                 grouped = _group_members(con, members, work, cfg, tmp / "groups.parquet", batch_rows, cfg.shard_rows)
                 members.unlink()
                 counts = grouped["counts"]
@@ -829,8 +830,6 @@ def build_pairs(tagsets_path: str | Path, out_dir: str | Path, cfg: PairsConfig 
             meta = {"source": str(tagsets_path), "config": asdict(cfg), "irrelevant_patterns": len(matcher),
                     "shards": shards, "kept_of_seen": bounds, **report}
             (tmp / "meta.json").write_text(json.dumps(meta, indent=2, sort_keys=True) + "\n")
-    finally:
-        shutil.rmtree(work, ignore_errors=True)
     report["output"] = str(out_dir)
     return report
 

@@ -37,18 +37,23 @@ class PrepareSummary:
         return "\n".join(lines)
 
 
-def prepare(cfg: RunConfig, *, progress: bool = True) -> PrepareSummary:
+def prepare(cfg: RunConfig, *, progress: bool = True, overwrite: bool = False) -> PrepareSummary:
     from .corpus import pairs_generator, write_corpus
     from .pairs import build_pairs
     from .relevance import KeyMatcher
     from .tokenizer import train_tokenizer
 
+    from .io import check_replaceable
+
     run = RunFolder.of(cfg)
+    for folder, kind in ((run.tokenizer, "tokenizer"), (run.pairs, "pairs")):  # before any work
+        check_replaceable(folder, kind, overwrite=overwrite)
     run.root.mkdir(parents=True, exist_ok=True)
     save_config(cfg, run.prepare_config)
     matcher = KeyMatcher.of_run(cfg)
     run.record_relevance(cfg)
     ex = write_corpus(cfg.data, run.tagsets, matcher=matcher, progress=progress)
-    tok = train_tokenizer(run.tagsets, run.tokenizer, cfg.tokenizer, progress=progress)
-    pairs = build_pairs(run.tagsets, run.pairs, cfg.pairs, matcher, generator=pairs_generator(cfg, matcher))
+    tok = train_tokenizer(run.tagsets, run.tokenizer, cfg.tokenizer, progress=progress, overwrite=overwrite)
+    pairs = build_pairs(run.tagsets, run.pairs, cfg.pairs, matcher, generator=pairs_generator(cfg, matcher),
+                        overwrite=overwrite)
     return PrepareSummary(run.root, ex, tok, pairs)

@@ -27,6 +27,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="override a config value (repeatable)")
     p.add_argument("--resume", action="store_true", help="continue from the newest checkpoint of the run")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
+    p.add_argument("--overwrite", action="store_true",
+                   help="replace the run's model folder even if it is not a tagbert model folder")
     p.add_argument("--debug", action="store_true", help="show tracebacks on errors")
     return p
 
@@ -41,12 +43,12 @@ def main(argv: list[str] | None = None) -> int:
         RunFolder.of(cfg).require_prepared()  # an unprepared run fails before torch & co. load (seconds)
         from tagbert.training import pretrain
 
-        model_dir = pretrain(cfg, resume=args.resume, progress=not args.no_progress)
+        model_dir = pretrain(cfg, resume=args.resume, progress=not args.no_progress, overwrite=args.overwrite)
     except (TagbertError, OSError, UnicodeDecodeError) as e:
         if args.debug:
             raise
         print(f"tagbert pretrain: error: {error_line(e)}", file=sys.stderr)
-        return e.exit_code if isinstance(e, TagbertError) else 1
+        return e.exit_code if isinstance(e, TagbertError) else 2
     from accelerate import PartialState
 
     if PartialState().is_main_process:

@@ -156,7 +156,7 @@ def _plan(tagsets_path, cfg: TokenizerConfig, batch_rows: int):
 
 
 def train_tokenizer(tagsets_path: str | Path, out_dir: str | Path, cfg: TokenizerConfig | None = None,
-                    *, progress: bool = False, batch_rows: int = 1 << 15) -> dict:
+                    *, progress: bool = False, batch_rows: int = 1 << 15, overwrite: bool = False) -> dict:
     """Train on the unique tagsets (minus a held-out share), save an AutoTokenizer-loadable
     folder, and return a report with the held-out [UNK] rate and mean tokens per tagset.
 
@@ -167,6 +167,9 @@ def train_tokenizer(tagsets_path: str | Path, out_dir: str | Path, cfg: Tokenize
 
     Deterministic: the same tagsets and config give a byte-identical folder in any process
     (see :func:`train_wordpiece` for the tie-break)."""
+    from .io import check_replaceable
+
+    check_replaceable(out_dir, "tokenizer", overwrite=overwrite)  # before the training, not after
     from tokenizers import models, processors
     from transformers import PreTrainedTokenizerFast
 
@@ -227,7 +230,7 @@ def train_tokenizer(tagsets_path: str | Path, out_dir: str | Path, cfg: Tokenize
         report["per_source"] = {src: {k: v for k, v in m.result().items()
                                       if k in ("unk_rate", "mean_tokens_per_tagset", "p95_tokens")}
                                 for src, m in sorted(by_source.items())}
-    with atomic_path(out_dir, is_dir=True) as tmp:
+    with atomic_path(out_dir, is_dir=True, kind="tokenizer", overwrite=overwrite) as tmp:
         fast.save_pretrained(str(tmp))
         (tmp / "tagbert_tokenizer.json").write_text(json.dumps({"config": cfg.__dict__, "report": report}, indent=2))
     report["output"] = str(out_dir)

@@ -96,8 +96,9 @@ def per_device_batch(t, world: int) -> int:
     return t.batch_size // world
 
 
-def pretrain(cfg: RunConfig, *, resume: bool = False, progress: bool = True) -> Path:
-    """Train per ``cfg`` and write the final model folder; return its path."""
+def pretrain(cfg: RunConfig, *, resume: bool = False, progress: bool = True, overwrite: bool = False) -> Path:
+    """Train per ``cfg`` and write the final model folder; return its path. An existing model
+    folder that is not a tagbert model folder is kept (an error before training) unless ``overwrite``."""
     import torch
     from accelerate import PartialState
 
@@ -105,6 +106,9 @@ def pretrain(cfg: RunConfig, *, resume: bool = False, progress: bool = True) -> 
     world, is_main = state.num_processes, state.is_main_process
     run = RunFolder.of(cfg)
     ckpt = _check_run(cfg, run, world, resume)
+    from .io import check_replaceable
+
+    check_replaceable(run.model, "model", overwrite=overwrite)
     _note_threads(world, is_main)
     state.wait_for_everyone()  # every rank has looked before rank 0 removes anything
     if is_main:
@@ -119,7 +123,7 @@ def pretrain(cfg: RunConfig, *, resume: bool = False, progress: bool = True) -> 
     final_eval = _final_eval(trainer) if has_val else {}
     state.wait_for_everyone()
     if is_main:
-        _write_outputs(model, trainer, cfg, run, seconds, final_eval, world)
+        _write_outputs(model, trainer, cfg, run, seconds, final_eval, world, overwrite)
     return run.model
 
 
@@ -214,7 +218,7 @@ def _initial_model(cfg: RunConfig, run: RunFolder, world: int, is_main: bool, st
     if is_main:
         from .io import atomic_path
 
-        with atomic_path(init_dir, is_dir=True) as tmp:
+        with atomic_path(init_dir, is_dir=True, kind="model", overwrite=True) as tmp:  # the run's own
             save_initial_model(run.tokenizer, cfg.model, tmp, seed=cfg.train.seed)
     state.wait_for_everyone()
     return model_from_folder(init_dir, cfg.model)
@@ -286,7 +290,7 @@ def _logged_triplets(row: dict, evaluator) -> dict | None:
 
 
 def _write_outputs(model, trainer, cfg: RunConfig, run: RunFolder, seconds: float, final_eval: dict,
-                   world: int) -> None:
+                   world: int, overwrite: bool = False) -> None:
     """Loss plot, results.json (losses, held-out triplets, probe panel) and the model folder."""
     from .evaluation.figures import plot_losses
     from .evaluation.probes import quick_probes
@@ -315,7 +319,7 @@ def _write_outputs(model, trainer, cfg: RunConfig, run: RunFolder, seconds: floa
         "probes": quick_probes(embed),
     }
     write_text(run.results, json.dumps(results, indent=2))
-    with atomic_path(run.model, is_dir=True) as tmp:
+    with atomic_path(run.model, is_dir=True, kind="model", overwrite=overwrite) as tmp:
         model.save(str(tmp), create_model_card=False)
         write_model_card(tmp, cfg, results, run)
         for extra in (run.loss_plot, run.train_log, run.pretrain_config):
