@@ -16,9 +16,9 @@ class InputError(TagbertError):
     """An input file is missing, unreadable, empty, corrupt or of the wrong format."""
 
 
-class OutputError(TagbertError):
-    """An output cannot be written where it was asked to (no permission, a full disk) or would
-    replace something that is not tagbert's own output."""
+class OutputError(TagbertError, OSError):
+    """An output cannot be written where it was asked to (no permission, a full disk); an OSError
+    too, so that callers that catch the operating system's error still do."""
 
 
 class ConfigError(TagbertError):

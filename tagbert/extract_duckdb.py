@@ -88,14 +88,14 @@ def check_options(*, memory_limit: str | None = None, temp_directory: str | os.P
             except duckdb.Error as e:
                 raise InputError(f"--memory-limit {memory_limit!r}: not a memory size ({_first_line(e)}); "
                                  f"give one such as 2GB or 512MB") from None
-    if temp_directory is not None:
+    if temp_directory is not None:  # a missing folder is made when needed, below an existing one
         t = Path(temp_directory)
-        if not t.exists():
-            raise InputError(f"--temp-dir {t}: no such folder")
-        if not t.is_dir():
-            raise InputError(f"--temp-dir {t}: is a file, not a folder")
-        if not os.access(t, os.W_OK | os.X_OK):
-            raise InputError(f"--temp-dir {t}: permission denied (files cannot be made in it)")
+        existing = next((p for p in (t, *t.absolute().parents) if p.exists()), None)
+        if existing is not None and not existing.is_dir():
+            raise InputError(f"--temp-dir {t}: " + ("is a file, not a folder" if existing == t else
+                                                   f"{existing} is a file, so the folder cannot be made"))
+        if existing is not None and not os.access(existing, os.W_OK | os.X_OK):
+            raise InputError(f"--temp-dir {t}: permission denied (files cannot be made in {existing})")
 
 
 @contextlib.contextmanager

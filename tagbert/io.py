@@ -156,6 +156,7 @@ def scratch_dir(prefix: str, parent: str | os.PathLike | None = None) -> Iterato
     temporary folder), removed on every exit; the ones that killed runs left there (their process
     is gone) are removed first."""
     root = Path(parent) if parent is not None else Path(tempfile.gettempdir())
+    root.mkdir(parents=True, exist_ok=True)
     try:
         for p in root.iterdir():
             m = _SCRATCH.fullmatch(p.name[len(prefix):]) if p.name.startswith(prefix) else None

@@ -53,10 +53,14 @@ def is_index(path: str | os.PathLike | None) -> bool:
     return path is not None and (Path(path) / "meta.json").is_file() and (Path(path) / "index.faiss").is_file()
 
 
-def _hash_files(files: list[Path], root: Path) -> str:
+def _hash_files(files: list[Path], root: Path, *, names: bool = True) -> str:
+    """A hash of the files' bytes; with ``names``, of their names below ``root`` too (a model
+    folder or the bundled extracts: which file holds which bytes matters). A single corpus file
+    hashes without its name, so a renamed or copied corpus keeps its fingerprint."""
     h = hashlib.sha256()
     for f in sorted(files):
-        h.update(str(f.relative_to(root)).encode() + b"\0")
+        if names:
+            h.update(str(f.relative_to(root)).encode() + b"\0")
         try:
             with f.open("rb") as fh:
                 for block in iter(lambda: fh.read(1 << 20), b""):
@@ -92,14 +96,14 @@ def corpus_fingerprint(corpus: str | os.PathLike | None) -> str:
         return "bundled:" + _hash_files(files, files[0].parent)
     p = Path(corpus)
     if is_index(p):
-        return "index:" + _hash_files([p / "texts.parquet"], p)
+        return "index:" + _hash_files([p / "texts.parquet"], p, names=False)
     if p.is_dir():
         raise InputError(f"{p}: is a directory (a corpus is a tagsets Parquet, an OSM file, 'bundled' "
                          f"or an index folder from 'tagbert index')")
     if not p.is_file():
         raise InputError(f"{p}: no such file (a corpus is a tagsets Parquet, an OSM file, 'bundled' "
                          f"or an index folder from 'tagbert index')")
-    return "file:" + _hash_files([p], p.parent)
+    return "file:" + _hash_files([p], p.parent, names=False)
 
 
 def _corpus_texts(corpus: str | os.PathLike | None) -> list[str]:
@@ -141,7 +145,11 @@ class NeighborIndex:
 
     @classmethod
     def load(cls, folder: str | os.PathLike) -> "NeighborIndex":
+        """Load an index folder after checking it: every file readable, sizes, dtypes and
+        dimensions agree with ``meta.json``, and a sample of the faiss vectors equals
+        ``embeddings.npy``. A damaged folder is a one-line :class:`DamagedIndex`."""
         import faiss
+        import pyarrow as pa
         import pyarrow.parquet as pq
 
         folder = Path(folder)
@@ -149,20 +157,77 @@ class NeighborIndex:
         if missing:
             raise InputError(f"{folder}: not an index folder (missing {', '.join(missing)}); "
                              f"build one with 'tagbert index CORPUS -o {folder}'")
-        meta = json.loads((folder / "meta.json").read_text(encoding="utf-8"))
+
+        def damaged(name: str, why) -> DamagedIndex:
+            return DamagedIndex(f"{folder / name}: damaged index file ({' '.join(str(why).split())[:200]}); "
+                                f"rebuild it with 'tagbert index CORPUS -o {folder} --overwrite'")
+
+        try:
+            meta = json.loads((folder / "meta.json").read_text(encoding="utf-8"))
+        except (OSError, UnicodeDecodeError, ValueError) as e:
+            raise damaged("meta.json", e) from None
+        if not isinstance(meta, dict):
+            raise damaged("meta.json", "not a JSON object")
         if meta.get("format") != FORMAT:
             raise InputError(f"{folder}: index format {meta.get('format')!r}, this tagbert reads {FORMAT}; rebuild it")
-        texts = pq.read_table(folder / "texts.parquet").column("text").to_pylist()
-        emb = np.load(folder / "embeddings.npy", mmap_mode="r")
-        index = faiss.read_index(str(folder / "index.faiss"))
-        if not len(texts) == emb.shape[0] == index.ntotal == meta.get("count"):
-            raise InputError(f"{folder}: texts, embeddings and index disagree in size; rebuild it")
+        count, dim = meta.get("count"), meta.get("dim")
+        if not (isinstance(count, int) and isinstance(dim, int) and count >= 0 and dim > 0):
+            raise damaged("meta.json", f"count {count!r} and dim {dim!r} must be whole numbers")
+        try:
+            col = pq.read_table(folder / "texts.parquet", columns=["text"]).column("text")
+        except (pa.ArrowException, OSError, ValueError, KeyError) as e:
+            raise damaged("texts.parquet", e) from None
+        if not pa.types.is_string(col.type) or col.null_count:
+            raise damaged("texts.parquet", f"column 'text' must be strings without nulls, is {col.type}")
+        texts = col.to_pylist()
+        try:
+            emb = np.load(folder / "embeddings.npy", mmap_mode="r", allow_pickle=False)
+        except (OSError, ValueError, EOFError) as e:
+            raise damaged("embeddings.npy", e) from None
+        if emb.dtype != np.float32 or emb.shape != (count, dim):
+            raise damaged("embeddings.npy", f"{emb.dtype} {emb.shape}, meta.json says float32 ({count}, {dim})")
+        try:
+            index = faiss.read_index(str(folder / "index.faiss"))
+        except (RuntimeError, OSError) as e:
+            raise damaged("index.faiss", str(e).strip().splitlines()[-1] if str(e).strip() else e) from None
+        if index.ntotal != count or index.d != dim or len(texts) != count:
+            raise DamagedIndex(f"{folder}: texts ({len(texts)}), embeddings ({emb.shape[0]}) and index "
+                               f"({index.ntotal} x {index.d}) disagree with meta.json ({count} x {dim}); rebuild it")
+        _check_sample(folder, index, emb, damaged)
         return cls(folder, texts, emb, index, meta)
 
     def search(self, query_embeddings: np.ndarray, k: int = 10) -> list[list[tuple[float, str]]]:
         """For each query row, the ``k`` nearest corpus texts by cosine, best first."""
         d, i = self.index.search(unit(query_embeddings), min(k, len(self.texts)))
+        if d.size and not (np.isfinite(d).all() and np.abs(d).max() <= 1.001):
+            raise DamagedIndex(f"{self.folder}: damaged index (a cosine of {float(np.abs(d).max()):.3g}); rebuild it")
         return [[(float(s), self.texts[j]) for s, j in zip(dr, ir) if j >= 0] for dr, ir in zip(d, i)]
+
+
+class DamagedIndex(InputError):
+    """An index folder whose files do not agree with each other (cut off, overwritten, mixed)."""
+
+
+SAMPLE = 64  # faiss vectors compared with embeddings.npy at every load
+
+
+def _check_sample(folder: Path, index, emb: np.ndarray, damaged) -> None:
+    """Up to ``SAMPLE`` rows, spread over the index (first and last included): the faiss vector
+    equals the stored embedding, bit for bit, and has unit length."""
+    n = emb.shape[0]
+    if not n:
+        return
+    rows = np.unique(np.linspace(0, n - 1, min(n, SAMPLE)).astype(np.int64))
+    try:
+        got = np.stack([index.reconstruct(int(r)) for r in rows])
+    except RuntimeError:  # an index type that cannot give its vectors back: nothing to compare
+        return
+    want = np.asarray(emb[rows], dtype=np.float32)
+    if not np.array_equal(got, want):
+        raise damaged("index.faiss", "its vectors differ from embeddings.npy")
+    norms = np.linalg.norm(want, axis=1)
+    if not (np.isfinite(norms).all() and np.all((np.abs(norms - 1.0) < 1e-3) | (norms == 0))):
+        raise damaged("embeddings.npy", "rows are not unit-length vectors")
 
 
 def build_index(corpus: str | os.PathLike | None, model: str, out_dir: str | os.PathLike, *,
@@ -182,7 +247,7 @@ def build_index(corpus: str | os.PathLike | None, model: str, out_dir: str | os.
     index = faiss.IndexFlatIP(emb.shape[1])
     index.add(emb)
     meta = {"format": FORMAT, "model": str(model), "model_fingerprint": model_fingerprint(model),
-            "corpus": str(corpus) if corpus is not None else "bundled",
+            "corpus": _stored_corpus(corpus),
             "corpus_fingerprint": corpus_fingerprint(corpus), "count": len(texts), "dim": int(emb.shape[1])}
     with atomic_path(out_dir, is_dir=True, kind="index", overwrite=overwrite) as tmp:
         pq.write_table(pa.table({"text": pa.array(texts, pa.string())}), tmp / "texts.parquet")
@@ -196,37 +261,54 @@ def _key(model_fp: str, corpus_fp: str) -> str:
     return hashlib.sha256(f"{FORMAT}\0{model_fp}\0{corpus_fp}".encode()).hexdigest()[:24]
 
 
+def _stored_corpus(corpus: str | os.PathLike | None) -> str:
+    """The corpus as ``meta.json`` records it: ``bundled``, or the absolute path (so that whether
+    it changed does not depend on the working directory of a later call)."""
+    if corpus is None or str(corpus) == "bundled":
+        return "bundled"
+    return str(Path(corpus).resolve())
+
+
 def open_index(corpus: str | os.PathLike | None, model: str, *, progress: bool = False) -> tuple[NeighborIndex, bool]:
     """The index of ``corpus`` under ``model``, built (into the cache) if no current one exists.
     Returns (index, built). An index folder given as the corpus is used as is when it was built
-    with this model from a corpus that has not changed since; otherwise its texts are re-embedded."""
+    with this model; otherwise its texts are re-embedded. An index folder whose recorded corpus
+    has other bytes now is refused (its neighbours would be the old corpus's); a damaged one is
+    an error, and a damaged cache entry is rebuilt with a note."""
+    import sys
+
     model_fp = model_fingerprint(model)
     if corpus is not None and is_index(corpus):
-        found = NeighborIndex.load(corpus)
-        if found.meta.get("model_fingerprint") == model_fp and not _source_changed(found.meta):
+        found = NeighborIndex.load(corpus)  # a damaged folder: its one-line error
+        src = _changed_source(found.meta)
+        if src is not None:
+            raise InputError(f"{corpus}: built from {src}, which has changed since; rebuild it with "
+                             f"'tagbert index {src} -o {corpus}' (or give --corpus {src})")
+        if found.meta.get("model_fingerprint") == model_fp:
             return found, False
     folder = cache_dir() / "neighbors" / _key(model_fp, corpus_fingerprint(corpus))
-    if is_index(folder):
+    if folder.exists():
         try:
             found = NeighborIndex.load(folder)
             if found.meta.get("model_fingerprint") == model_fp:
                 return found, False
-        except InputError:
-            pass  # a damaged cache entry is rebuilt
-    return build_index(corpus, model, folder, progress=progress), True
+        except InputError as e:
+            print(f"tagbert: note: rebuilding the cached index {folder} ({e})", file=sys.stderr)
+    return build_index(corpus, model, folder, progress=progress, overwrite=True), True  # the cache is ours
 
 
-def _source_changed(meta: dict) -> bool:
-    """True when the corpus an index folder was built from still exists and now has other bytes."""
+def _changed_source(meta: dict) -> str | None:
+    """The corpus an index folder was built from when it still exists and now has other bytes."""
     src = meta.get("corpus")
     if src is None:
-        return False
+        return None
     if src != "bundled" and not Path(src).exists():
-        return False  # the source is gone: the index folder is the corpus now
+        return None  # the source is gone: the index folder is the corpus now
     try:
-        return corpus_fingerprint(None if src == "bundled" else src) != meta.get("corpus_fingerprint")
+        changed = corpus_fingerprint(None if src == "bundled" else src) != meta.get("corpus_fingerprint")
     except InputError:
-        return False
+        return None
+    return src if changed else None
 
 
 def find_neighbors(tagset: str | Tagset, model: str, *, k: int = 10, corpus: str | os.PathLike | None = None,
@@ -234,7 +316,9 @@ def find_neighbors(tagset: str | Tagset, model: str, *, k: int = 10, corpus: str
     """``tagbert neighbors``: the ``k`` corpus tagsets nearest to ``tagset`` under ``model``.
     The corpus (default: the bundled extracts) is embedded once per model; later calls load the
     index (see :func:`open_index`)."""
-    query = serialize(tagset if isinstance(tagset, Tagset) else parse(tagset))
+    from .embedding import parse_line
+
+    query = serialize(tagset if isinstance(tagset, Tagset) else parse_line(tagset, "tagset"))
     index, _ = open_index(corpus, model, progress=progress)
     embed = _embedder(model, index.texts)
     return index.search(embed([query]), k)[0]

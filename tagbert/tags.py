@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import json
 import random
+import re
 from collections.abc import Iterable, Iterator, Mapping
 from typing import Any, Union
 
@@ -32,11 +33,24 @@ from .errors import TagParseError
 TagsLike = Union["Tagset", str, Mapping[str, str], Iterable[tuple[str, str]]]
 
 
+_SURROGATE = re.compile("[\ud800-\udfff]")
+
+
 def _check_text(what: str, text: str) -> None:
     if not text:
         raise TagParseError(f"empty {what}")
     if text != text.strip():
         raise TagParseError(f"{what} {text!r} has surrounding whitespace")
+    _refuse_surrogates(what, text)
+
+
+def _refuse_surrogates(what: str, text: str) -> None:
+    """A lone surrogate is what Python makes of bytes that are not UTF-8 (``argv``, decoded with
+    surrogateescape) or of a JSON ``"\\udce9"``; no tokenizer or file format takes one."""
+    bad = _SURROGATE.search(text)
+    if bad is not None:
+        raise TagParseError(f"{what} {text!r} has a lone surrogate U+{ord(bad.group()):04X} at position "
+                            f"{bad.start() + 1} (not valid Unicode; was the text UTF-8?)")
 
 
 def _check_pair(pair, seen: dict[str, str]) -> tuple[str, str]:
@@ -234,6 +248,7 @@ def parse(text: str) -> Tagset:
         raise TagParseError(f"a tagset string must be str, got {type(text).__name__}")
     if not text.strip():
         raise TagParseError("empty tagset string")
+    _refuse_surrogates("tagset", text)
     parts = _split_unescaped(text, ";")
     if len(parts) > 1 and not parts[-1].strip():
         parts = parts[:-1]  # a trailing ';'
@@ -268,4 +283,6 @@ def parse_json(obj: Any) -> Tagset:
             raise TagParseError(f"malformed JSON: {e.msg} at line {e.lineno} column {e.colno}") from None
     if not isinstance(obj, dict):
         raise TagParseError(f"a JSON tagset must be an object of string tags, got {type(obj).__name__}")
+    for k, v in obj.items():
+        _refuse_surrogates("tag", f"{k}={v}")
     return Tagset(list(obj.items()))

@@ -5,6 +5,7 @@ here so it can be tested without a subprocess. Where each file goes is :mod:`tag
 """
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import os
@@ -14,7 +15,7 @@ import time
 from pathlib import Path
 
 from .config import RunConfig, save_config
-from .errors import InputError
+from .errors import InputError, OutputError, TagbertError
 from .model_card import write_model_card
 from .runs import RunFolder
 
@@ -116,15 +117,85 @@ def pretrain(cfg: RunConfig, *, resume: bool = False, progress: bool = True, ove
     state.wait_for_everyone()
     _quiet(progress)
     trainer, model, has_val = build_trainer(cfg, run, world=world, is_main=is_main, progress=progress,
-                                            callbacks=[log_history_callback(run.train_log, is_main)], state=state)
+                                            callbacks=[log_history_callback(run.train_log, is_main),
+                                                       finite_loss_callback(run.checkpoints, is_main)], state=state)
     started = time.time()
-    trainer.train(resume_from_checkpoint=str(ckpt) if ckpt else None)
+    with _disk_full_is_one_line(run.checkpoints, world, is_main, checkpoint=True):
+        trainer.train(resume_from_checkpoint=str(ckpt) if ckpt else None)
     seconds = time.time() - started
     final_eval = _final_eval(trainer) if has_val else {}
     state.wait_for_everyone()
     if is_main:
-        _write_outputs(model, trainer, cfg, run, seconds, final_eval, world, overwrite)
+        with _disk_full_is_one_line(run.model, world, is_main):
+            _write_outputs(model, trainer, cfg, run, seconds, final_eval, world, overwrite)
     return run.model
+
+
+class TrainingError(TagbertError):
+    """A run that cannot go on (its loss diverged); the last good checkpoint is kept."""
+
+
+def _kept(checkpoints: Path, world: int = 1) -> str:
+    good, _ = find_checkpoints(checkpoints, world)
+    return (f"the last good checkpoint {good} is kept (--resume continues from it)" if good is not None
+            else "no checkpoint had been saved")
+
+
+def finite_loss_callback(checkpoints: Path, is_main: bool = True):
+    """Stops a run whose loss became NaN or inf, with one line naming the step. The logged loss
+    is checked at every log (``logging_nan_inf_filter`` is off, so a NaN step shows), and the
+    weights at every save: a checkpoint saved with non-finite weights is removed, so the newest
+    one left is a good one."""
+    from transformers import TrainerCallback
+
+    class FiniteLoss(TrainerCallback):
+        def on_log(self, args, state, control, logs=None, **kwargs):
+            loss = (logs or {}).get("loss")
+            if isinstance(loss, (int, float)) and not math.isfinite(loss):
+                raise TrainingError(f"the training loss became {loss} by step {state.global_step}; stopped, "
+                                    f"{_kept(checkpoints)}; try a lower train.learning_rate")
+
+        def on_save(self, args, state, control, model=None, **kwargs):
+            import torch
+
+            if model is None or all(bool(torch.isfinite(p).all()) for p in model.parameters()):
+                return
+            if is_main:
+                shutil.rmtree(checkpoints / f"checkpoint-{state.global_step}", ignore_errors=True)
+            raise TrainingError(f"the weights became NaN or inf by step {state.global_step} (the loss "
+                                f"diverged); stopped, {_kept(checkpoints)}; try a lower train.learning_rate")
+
+    return FiniteLoss()
+
+
+def _disk_full(e: BaseException) -> bool:
+    """A full disk, as the OS says it or as torch and safetensors report it (without an errno)."""
+    import errno
+
+    if isinstance(e, OSError) and e.errno in (errno.ENOSPC, errno.EDQUOT):
+        return True
+    text = str(e)
+    return any(s in text for s in ("No space left on device", "StorageFull", "file write failed"))
+
+
+@contextlib.contextmanager
+def _disk_full_is_one_line(dest: Path, world: int = 1, is_main: bool = True, *, checkpoint: bool = False):
+    """A full disk while saving a checkpoint under ``dest`` (``checkpoint``) or the model folder
+    ``dest``: the half-saved checkpoint is removed (the previous complete one stays; a model
+    folder is atomic anyway) and one OutputError line."""
+    try:
+        yield
+    except OutputError:
+        raise
+    except Exception as e:  # noqa: BLE001  (torch and safetensors raise their own types)
+        if not _disk_full(e):
+            raise
+        if checkpoint and is_main:
+            for p in find_checkpoints(dest, world)[1]:
+                shutil.rmtree(p, ignore_errors=True)
+        what, kept = (("a checkpoint", _kept(dest, world)) if checkpoint else
+                      ("the model folder", "the previous model folder, if any, is kept"))
+        raise OutputError(f"{dest}: no space left on device while saving {what}; {kept}") from e
 
 
 def _check_run(cfg: RunConfig, run: RunFolder, world: int, resume: bool) -> Path | None:
@@ -346,6 +417,7 @@ def _training_args(cls, run: RunFolder, t, per_device, val_ds, progress):
         eval_strategy="steps" if val_ds is not None else "no", eval_steps=t.eval_steps,
         save_strategy="steps", save_steps=t.save_steps, save_total_limit=t.save_total_limit,
         logging_steps=t.logging_steps, logging_first_step=True, report_to="none",
+        logging_nan_inf_filter=False,  # a NaN loss shows in the log, and stops the run (finite_loss_callback)
         dataloader_drop_last=True, dataloader_num_workers=t.num_workers,
         batch_sampler=LengthSortedBatchSampler, disable_tqdm=not progress,
         use_cpu=not gpu,

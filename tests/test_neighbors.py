@@ -7,6 +7,7 @@ import pyarrow.parquet as pq
 import pytest
 
 from tagbert.cli import main
+from tagbert.errors import InputError
 from tagbert.neighbors import build_index, cache_dir, find_neighbors, is_index, open_index
 
 
@@ -93,11 +94,12 @@ def test_index_folder_is_a_corpus_and_stale_ones_are_not_reused(corpus, bundled_
     lines = capsys.readouterr().out.strip().splitlines()
     assert len(lines) == 3 and all("\t" in line for line in lines)
     assert _cached() == []  # the given index folder answered; nothing was built
-    # its source corpus changes: the folder is stale and is not used
+    # its source corpus changes: the folder is stale; it is refused, not re-embedded (its texts are old)
     table = pq.read_table(bundled_tagsets_path)
     pq.write_table(table.take(list(range(2, table.num_rows, 9))).replace_schema_metadata(table.schema.metadata), corpus)
-    index, built = open_index(folder, "bag-of-tags")
-    assert built and index.folder != folder
+    with pytest.raises(InputError, match="which has changed since"):
+        open_index(folder, "bag-of-tags")
+    assert _cached() == []
     # the source is gone: the folder is the corpus now, and is used as is
     corpus.unlink()
     index, built = open_index(folder, "bag-of-tags")
