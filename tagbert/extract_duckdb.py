@@ -13,8 +13,10 @@ both (DuckDB compares UTF-8 bytes, which orders like code points).
 The extension is the DuckDB-signed binary that the PyPI package ``duckdb-extension-spatial`` ships
 for the same DuckDB version (both pinned in ``pyproject.toml``). It is loaded from that package's
 folder with DuckDB's signature check on; unsigned extensions are never enabled, and nothing is
-downloaded. Only ``.osm.pbf`` files take this path (``ST_ReadOSM`` reads nothing else); any
-DuckDB error sends the caller back to the pyosmium reader, whose messages name the problem.
+downloaded. Only ``.osm.pbf`` files take this path (``ST_ReadOSM`` reads nothing else). Under
+``--reader auto`` a DuckDB error on the input sends the caller back to the pyosmium reader, whose
+messages name the problem; under ``--reader duckdb`` (and in ``merge`` and ``pairs``) every DuckDB
+error is one line (:func:`session`), and the options are checked before any work (:func:`check_options`).
 """
 from __future__ import annotations
 

@@ -55,6 +55,25 @@ def marker_name(kind: str) -> str:
     return MARKER_PREFIX + kind
 
 
+# Outputs written before the marker files existed: a folder whose every entry is one that kind
+# writes, and that has the kind's signature files, counts as that kind's output.
+_TOKENIZER_FILES = r"tokenizer\.json|tokenizer_config\.json|special_tokens_map\.json|vocab\.txt"
+_LEGACY = {
+    "index": ({"meta.json", "index.faiss"}, r"texts\.parquet|embeddings\.npy|meta\.json|index\.faiss"),
+    "pairs": ({"meta.json", "groups.parquet"}, r"(?:train|validation)-\d+\.parquet|groups\.parquet|meta\.json"),
+    "tokenizer": ({"tagbert_tokenizer.json"}, _TOKENIZER_FILES + r"|tagbert_tokenizer\.json"),
+    "model": ({"modules.json", "config_sentence_transformers.json"},
+              _TOKENIZER_FILES + r"|\d+_[A-Za-z]+|config\.json|model\.safetensors|modules\.json|"
+              r"config_sentence_transformers\.json|sentence_bert_config\.json|README\.md|eval_report\.md|"
+              r"loss\.png|train_log\.jsonl|pretrain_config\.yaml"),
+}
+
+
+def _legacy_output(entries: list[str], kind: str) -> bool:
+    signature, names = _LEGACY.get(kind, (None, None))
+    return signature is not None and signature <= set(entries) and all(re.fullmatch(names, e) for e in entries)
+
+
 def check_replaceable(dest: str | os.PathLike, kind: str, *, overwrite: bool = False) -> Path:
     """The one rule for every output folder: ``dest`` may be replaced when it is missing, empty,
     or a previous output of the same ``kind`` (its marker file ``.tagbert-KIND`` says so), or
@@ -73,7 +92,7 @@ def check_replaceable(dest: str | os.PathLike, kind: str, *, overwrite: bool = F
         entries = os.listdir(dest)
     except OSError as e:
         raise InputError(f"{dest}: cannot list the folder ({e.strerror or e})") from None
-    if not entries or marker_name(kind) in entries:
+    if not entries or marker_name(kind) in entries or _legacy_output(entries, kind):
         return dest
     other = sorted(e[len(MARKER_PREFIX):] for e in entries if e.startswith(MARKER_PREFIX))
     what = f"a tagbert {other[0]} folder, not a {kind} folder" if other else \

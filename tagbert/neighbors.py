@@ -9,7 +9,9 @@ Now a corpus is embedded once per model into an *index folder*:
 * ``meta.json``: the model and corpus it was built from, with their fingerprints.
 
 An index folder is also a corpus: ``--corpus`` takes one, and a different ``--model`` re-embeds
-its texts. Without ``-o``, index folders live in a cache (``$TAGBERT_CACHE``, else
+its texts. Every load checks the folder (sizes, dtypes, a sample of the faiss vectors against
+``embeddings.npy``); an index folder whose recorded corpus (an absolute path) now has other bytes
+is refused rather than answering with the old corpus. Without ``-o``, index folders live in a cache (``$TAGBERT_CACHE``, else
 ``$XDG_CACHE_HOME/tagbert``, else ``~/.cache/tagbert``) under ``neighbors/<key>``, where the key
 hashes the model's and the corpus's fingerprints: a model or corpus that changed has another key,
 so a stale index is never reused. Fingerprints hash bytes, not names: every file of a model folder

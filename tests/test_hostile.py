@@ -12,6 +12,7 @@ command did not write is lost.
 """
 from __future__ import annotations
 
+import contextlib
 import errno
 import json
 import os
@@ -115,6 +116,18 @@ def test_own_output_is_replaced_and_overwrite_confirms(small, tmp_path, capsys):
     assert main(argv + ["--overwrite"]) == 0 and not (out / "notes.txt").exists()
     (tmp_path / "empty").mkdir()
     assert main(argv[:-1] + [str(tmp_path / "empty")]) == 0
+    (out / ".tagbert-index").unlink()  # an index written before the markers existed: its own files only
+    assert main(argv) == 0 and (out / ".tagbert-index").is_file()
+
+
+def test_every_folder_writer_names_its_kind():
+    """A static scan: every folder that tagbert writes whole goes through the rule (a ``kind``)."""
+    import re
+
+    root = Path(__file__).resolve().parent.parent / "tagbert"
+    calls = [(p.name, m.group()) for p in root.rglob("*.py")
+             for m in re.finditer(r"atomic_path\([^)]*is_dir=True[^)]*\)", p.read_text(encoding="utf-8"))]
+    assert len(calls) >= 6 and [c for c in calls if "kind=" not in c[1]] == []
 
 
 def test_library_writers_follow_the_rule(tmp_path):
@@ -204,6 +217,27 @@ def test_duckdb_scratch_folder_removed_and_stale_ones_cleaned(tmp_path):
             assert len([p for p in tmp_path.iterdir() if p.name.startswith("tagbert-duckdb-")]) == 2
             con.execute("SELECT * FROM read_parquet('/nonexistent/x.parquet')")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["tagbert-duckdb-notes"]
+
+
+def test_sigterm_removes_the_scratch_folder(small, tmp_path, monkeypatch):
+    import signal
+
+    from tagbert import extract_duckdb as ddb
+
+    real, spill = ddb.session, tmp_path / "spill"
+    spill.mkdir()
+
+    def session_then_terminated(**kw):
+        with real(**kw) as con:
+            assert [p.name.startswith("tagbert-duckdb-") for p in spill.iterdir()] == [True]
+            os.kill(os.getpid(), signal.SIGTERM)
+            yield con
+
+    monkeypatch.setattr(ddb, "session", contextlib.contextmanager(session_then_terminated))
+    with pytest.raises(SystemExit) as e:
+        main(["merge", str(small), "-o", str(tmp_path / "m.parquet"), "--temp-dir", str(spill)])
+    assert e.value.code == 128 + signal.SIGTERM  # the output's temporary file went too
+    assert list(tmp_path.iterdir()) == [spill] and list(spill.iterdir()) == []
 
 
 def test_out_of_memory_names_only_the_options_there_are():
