@@ -161,8 +161,8 @@ class NeighborIndex:
                              f"build one with 'tagbert index CORPUS -o {folder}'")
 
         def damaged(name: str, why) -> DamagedIndex:
-            return DamagedIndex(f"{folder / name}: damaged index file ({' '.join(str(why).split())[:200]}); "
-                                f"rebuild it with 'tagbert index CORPUS -o {folder} --overwrite'")
+            return DamagedIndex(f"{folder / name}: damaged index file ({' '.join(str(why).split())[:160]}); "
+                                f"rebuild it with 'tagbert index CORPUS -o {folder}'")
 
         try:
             meta = json.loads((folder / "meta.json").read_text(encoding="utf-8"))
@@ -191,7 +191,7 @@ class NeighborIndex:
         try:
             index = faiss.read_index(str(folder / "index.faiss"))
         except (RuntimeError, OSError) as e:
-            raise damaged("index.faiss", str(e).strip().splitlines()[-1] if str(e).strip() else e) from None
+            raise damaged("index.faiss", "faiss: " + str(e).rsplit("Error: ", 1)[-1].split(" in ")[0]) from None
         if index.ntotal != count or index.d != dim or len(texts) != count:
             raise DamagedIndex(f"{folder}: texts ({len(texts)}), embeddings ({emb.shape[0]}) and index "
                                f"({index.ntotal} x {index.d}) disagree with meta.json ({count} x {dim}); rebuild it")
@@ -295,7 +295,8 @@ def open_index(corpus: str | os.PathLike | None, model: str, *, progress: bool =
             if found.meta.get("model_fingerprint") == model_fp:
                 return found, False
         except InputError as e:
-            print(f"tagbert: note: rebuilding the cached index {folder} ({e})", file=sys.stderr)
+            reason = str(e).split("; rebuild it")[0]
+            print(f"tagbert: note: rebuilding the cached index {folder}, which is damaged ({reason})", file=sys.stderr)
     return build_index(corpus, model, folder, progress=progress, overwrite=True), True  # the cache is ours
 
 
