@@ -115,7 +115,7 @@ class TagEncoder(nn.Module):
         from .io import atomic_path
         from .portable import write_portable
 
-        with atomic_path(path, is_dir=True) as tmp:
+        with atomic_path(path, is_dir=True, kind="model") as tmp:
             self.st.save(str(tmp), create_model_card=False, safe_serialization=True)
             write_portable(tmp, max_seq_length=self.max_length)
         return Path(path)
