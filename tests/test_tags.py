@@ -231,7 +231,8 @@ def test_tag_parse_error_is_a_value_error_and_a_tagbert_error():
 # text with the characters that matter to the format, plus arbitrary unicode (control chars too)
 _special = st.sampled_from([";", "=", "\\", " ", "\t", "\n", "\r", "\x00", "\x1c", "\x85", "\u2028",
                             "\u3000", "a", "b", "ä", "北", "🚲", "\\;", "\\=", ";=", "=;"])
-_chars = st.one_of(_special, st.characters())
+# no lone surrogates: they are not text, and parse refuses them with one line (test_hostile.py)
+_chars = st.one_of(_special, st.characters(blacklist_categories=("Cs",)))
 _text = st.lists(_chars, max_size=12).map("".join)
 # mostly valid tags (stripped, non-empty), sometimes raw ones that the Tagset constructor
 # rejects (surrounding whitespace, empty, one key twice with different values)
