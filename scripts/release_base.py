@@ -68,6 +68,7 @@ def main() -> int:
             print(f"release_base: {need} not found (train and evaluate first: scripts/train_base.sh)", file=sys.stderr)
             return 1
     from tagbert.io import atomic_path
+    from tagbert.onnx_encoder import GRAPH_DIR, build_graph
 
     metrics = json.loads((evald / "metrics.json").read_text(encoding="utf-8"))
     card = (model / "README.md").read_text(encoding="utf-8")
@@ -87,6 +88,8 @@ def main() -> int:
                 shutil.copyfile(src, tmp / name)
         (tmp / "README.md").write_text(card, encoding="utf-8")
         shutil.copyfile(evald / "report.md", tmp / "eval_report.md")
+        # its ONNX graph ships beside it, so 'tagbert embed' never builds one after install
+        build_graph(tmp, tmp / GRAPH_DIR)
     print(DEST)
     return 0
 

@@ -49,38 +49,55 @@ def read_tagset_lines(path: str | Path) -> Iterator[Tagset]:
             yield parse_line(line, f"{name}:{lineno}")
 
 
+BACKENDS = ("onnx", "torch")
+
+
 class Embedder:
-    """A loaded model plus the bookkeeping ``tagbert embed`` needs."""
+    """A loaded model plus the bookkeeping ``tagbert embed`` needs.
 
-    def __init__(self, model_path: str | Path | None = None, device: str | None = None, model=None):
-        from .model import load_model, quiet_transformers
+    ``backend="onnx"`` (the default) runs the folder's ONNX graph under ONNX Runtime and never
+    imports torch (:mod:`tagbert.onnx_encoder`); ``"torch"`` runs sentence-transformers. Both give
+    the same vectors. A folder without [CLS] pooling has no ONNX graph and always runs on torch."""
 
+    def __init__(self, model_path: str | Path | None = None, device: str | None = None, *, backend: str = "onnx"):
+        from .checks import check_model_folder
+        from .onnx_encoder import has_cls_pooling, load_tokenizer_json, max_seq_length
         from .pretrained import resolve_model
 
-        self.path = resolve_model(model_path) if model is None else Path(model_path or "<in memory>")
-        if model is None:
-            if not self.path.exists():
-                raise InputError(f"no model at {self.path}: use --model tagbert-base, train one with "
-                                 f"./scripts/quickstart.sh, or pass --model PATH / set TAGBERT_MODEL")
-            quiet_transformers()
-            model = load_model(self.path, device=device)
-        self.model = model
-        self.tokenizer = model.tokenizer
-        self.max_length = int(model.max_seq_length)
+        if backend not in BACKENDS:
+            raise InputError(f"unknown backend {backend!r}; choose one of {', '.join(BACKENDS)}")
+        self.path = resolve_model(model_path)
+        if not self.path.exists():
+            raise InputError(f"no model at {self.path}: use --model tagbert-base, train one with "
+                             f"./scripts/quickstart.sh, or pass --model PATH / set TAGBERT_MODEL")
+        check_model_folder(self.path)
+        self.backend = backend if has_cls_pooling(self.path) else "torch"
+        if self.backend == "onnx":
+            from .onnx_encoder import OnnxEncoder
 
-    @property
-    def dimension(self) -> int:
-        return int(self.model.get_sentence_embedding_dimension())
+            self.model = OnnxEncoder(self.path)
+            self.max_length, self.dimension = self.model.max_length, self.model.dimension
+        else:
+            from .model import load_model, quiet_transformers
+
+            quiet_transformers()
+            self.model = load_model(self.path, device=device)
+            self.max_length = int(self.model.max_seq_length)
+            dim = getattr(self.model, "get_embedding_dimension", None) or self.model.get_sentence_embedding_dimension
+            self.dimension = int(dim())
+        self.tokenizer = load_tokenizer_json(self.path) if (self.path / "tokenizer.json").is_file() else None
 
     def texts(self, tagsets: Iterable[Tagset | str | dict]) -> list[str]:
         return serialize_each(tagsets)
 
     def dropped_tags(self, text: str) -> int:
         """How many tags of ``text`` the model's maximum length cuts off (0 when it fits)."""
-        enc = self.tokenizer(text, add_special_tokens=True, return_offsets_mapping=True, verbose=False)
-        if len(enc["input_ids"]) <= self.max_length:
+        if self.tokenizer is None:  # a vocab.txt-only folder: the library truncates silently
             return 0
-        kept_end = enc["offset_mapping"][self.max_length - 2][1]  # last content token kept
+        enc = self.tokenizer.encode(text)
+        if len(enc.ids) <= self.max_length:
+            return 0
+        kept_end = enc.offsets[self.max_length - 2][1]  # last content token kept
         starts, pos = [], 0
         for part in _tag_spans(text):
             starts.append((pos, pos + len(part)))
@@ -98,6 +115,8 @@ class Embedder:
                                   f"{self.max_length} tokens)", stacklevel=2)
         if not texts:
             return np.zeros((0, self.dimension), dtype=np.float32)
+        if self.backend == "onnx":
+            return self.model.encode(texts, batch_size=batch_size, progress=progress)
         # sentence-transformers sorts by length inside encode, so batches carry little padding
         return self.model.encode(texts, batch_size=batch_size, show_progress_bar=progress,
                                  convert_to_numpy=True, normalize_embeddings=False).astype(np.float32)

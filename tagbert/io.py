@@ -19,6 +19,16 @@ from pathlib import Path
 BUNDLED = "bundled"
 
 
+def cache_dir() -> Path:
+    """tagbert's cache (index folders built on the fly, ONNX graphs): ``$TAGBERT_CACHE``, else
+    ``$XDG_CACHE_HOME/tagbert``, else ``~/.cache/tagbert``."""
+    root = os.environ.get("TAGBERT_CACHE")
+    if root:
+        return Path(root)
+    xdg = os.environ.get("XDG_CACHE_HOME")
+    return (Path(xdg) if xdg else Path.home() / ".cache") / "tagbert"
+
+
 def bundled_osm_files() -> list[Path]:
     """The OSM extracts shipped inside the package (© OpenStreetMap contributors, ODbL 1.0)."""
     root = Path(str(resources.files("tagbert.data").joinpath("osm")))
@@ -65,7 +75,8 @@ _LEGACY = {
     "model": ({"modules.json", "config_sentence_transformers.json"},
               _TOKENIZER_FILES + r"|\d+_[A-Za-z]+|config\.json|model\.safetensors|modules\.json|"
               r"config_sentence_transformers\.json|sentence_bert_config\.json|README\.md|eval_report\.md|"
-              r"loss\.png|train_log\.jsonl|pretrain_config\.yaml"),
+              r"loss\.png|train_log\.jsonl|pretrain_config\.yaml|onnx"),
+    "onnx": ({"tagbert_onnx.json"}, r"model\.onnx|tagbert_onnx\.json"),
 }
 
 

@@ -29,6 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import InputError
+from .io import cache_dir
 from .evaluation.metrics import unit
 from .tags import Tagset, parse, serialize
 
@@ -40,15 +41,6 @@ _NOT_MODEL = {"README.md", "train_log.jsonl", "loss.png", "pretrain_config.yaml"
 
 __all__ = ["NeighborIndex", "build_index", "open_index", "find_neighbors", "model_fingerprint",
            "corpus_fingerprint", "cache_dir", "is_index"]
-
-
-def cache_dir() -> Path:
-    """Where index folders built on the fly are kept."""
-    root = os.environ.get("TAGBERT_CACHE")
-    if root:
-        return Path(root)
-    xdg = os.environ.get("XDG_CACHE_HOME")
-    return (Path(xdg) if xdg else Path.home() / ".cache") / "tagbert"
 
 
 def is_index(path: str | os.PathLike | None) -> bool:
@@ -127,9 +119,18 @@ def _corpus_texts(corpus: str | os.PathLike | None) -> list[str]:
     return texts
 
 
-def _embedder(model: str, texts: list[str], progress: bool = False):
-    from .evaluation.models import resolve_models
+def _embedder(model: str, texts: list[str], progress: bool = False, backend: str = "onnx"):
+    """The embed function of a model spec: a folder that reads tagbert's text through
+    :class:`tagbert.embedding.Embedder` (ONNX Runtime by default, no torch import), anything else
+    (a baseline, a foreign folder, a ``SPEC@format``) as ``tagbert eval`` embeds it."""
+    from .evaluation.models import checked_model_folder, folder_text_format, resolve_models, split_text_format
 
+    folder = checked_model_folder(model)
+    if folder is not None and split_text_format(model)[1] is None and folder_text_format(folder) == "tagbert":
+        from .embedding import Embedder
+
+        embedder = Embedder(folder, backend=backend)
+        return lambda xs: embedder.embed_texts(list(xs), progress=progress, warn_truncation=False)
     vocabulary = [parse(t) for t in texts] if model in ("bag-of-tags", "bag-of-relevant-tags") else None
     [m] = resolve_models([model], vocabulary_tagsets=vocabulary, progress=progress)
     return m.embed
@@ -176,7 +177,8 @@ class NeighborIndex:
         if not (isinstance(count, int) and isinstance(dim, int) and count >= 0 and dim > 0):
             raise damaged("meta.json", f"count {count!r} and dim {dim!r} must be whole numbers")
         try:
-            col = pq.read_table(folder / "texts.parquet", columns=["text"]).column("text")
+            # ParquetFile, not read_table: no pyarrow.dataset (and pandas) import on every query
+            col = pq.ParquetFile(folder / "texts.parquet").read(columns=["text"]).column("text")
         except (pa.ArrowException, OSError, ValueError, KeyError) as e:
             raise damaged("texts.parquet", e) from None
         if not pa.types.is_string(col.type) or col.null_count:
@@ -233,7 +235,7 @@ def _check_sample(folder: Path, index, emb: np.ndarray, damaged) -> None:
 
 
 def build_index(corpus: str | os.PathLike | None, model: str, out_dir: str | os.PathLike, *,
-                progress: bool = False, embed=None, overwrite: bool = False) -> NeighborIndex:
+                progress: bool = False, embed=None, overwrite: bool = False, backend: str = "onnx") -> NeighborIndex:
     """Embed ``corpus`` with ``model`` and write an index folder at ``out_dir`` (atomically; an
     existing folder only if it is an index folder, empty, or ``overwrite``)."""
     import faiss
@@ -244,7 +246,7 @@ def build_index(corpus: str | os.PathLike | None, model: str, out_dir: str | os.
 
     check_replaceable(out_dir, "index", overwrite=overwrite)  # before the embedding
     texts = _corpus_texts(corpus)
-    embed = embed or _embedder(model, texts, progress)
+    embed = embed or _embedder(model, texts, progress, backend)
     emb = unit(embed(texts))
     index = faiss.IndexFlatIP(emb.shape[1])
     index.add(emb)
@@ -271,7 +273,8 @@ def _stored_corpus(corpus: str | os.PathLike | None) -> str:
     return str(Path(corpus).resolve())
 
 
-def open_index(corpus: str | os.PathLike | None, model: str, *, progress: bool = False) -> tuple[NeighborIndex, bool]:
+def open_index(corpus: str | os.PathLike | None, model: str, *, progress: bool = False,
+               backend: str = "onnx") -> tuple[NeighborIndex, bool]:
     """The index of ``corpus`` under ``model``, built (into the cache) if no current one exists.
     Returns (index, built). An index folder given as the corpus is used as is when it was built
     with this model; otherwise its texts are re-embedded. An index folder whose recorded corpus
@@ -297,7 +300,7 @@ def open_index(corpus: str | os.PathLike | None, model: str, *, progress: bool =
         except InputError as e:
             reason = str(e).split("; rebuild it")[0]
             print(f"tagbert: note: rebuilding the cached index {folder}, which is damaged ({reason})", file=sys.stderr)
-    return build_index(corpus, model, folder, progress=progress, overwrite=True), True  # the cache is ours
+    return build_index(corpus, model, folder, progress=progress, overwrite=True, backend=backend), True  # the cache is ours
 
 
 def _changed_source(meta: dict) -> str | None:
@@ -315,13 +318,13 @@ def _changed_source(meta: dict) -> str | None:
 
 
 def find_neighbors(tagset: str | Tagset, model: str, *, k: int = 10, corpus: str | os.PathLike | None = None,
-                   progress: bool = False) -> list[tuple[float, str]]:
+                   progress: bool = False, backend: str = "onnx") -> list[tuple[float, str]]:
     """``tagbert neighbors``: the ``k`` corpus tagsets nearest to ``tagset`` under ``model``.
     The corpus (default: the bundled extracts) is embedded once per model; later calls load the
     index (see :func:`open_index`)."""
     from .embedding import parse_line
 
     query = serialize(tagset if isinstance(tagset, Tagset) else parse_line(tagset, "tagset"))
-    index, _ = open_index(corpus, model, progress=progress)
-    embed = _embedder(model, index.texts)
+    index, _ = open_index(corpus, model, progress=progress, backend=backend)
+    embed = _embedder(model, index.texts, backend=backend)
     return index.search(embed([query]), k)[0]

@@ -250,7 +250,7 @@ def test_pickle_next_to_safetensors_is_never_read(loader, zoo, untrained_model, 
     if loader == "load_model":  # the weights are the safetensors ones: same vectors as the clean folder
         texts = ["highway=primary;lanes=2", "amenity=cafe"]
         a = got.encode(texts, convert_to_numpy=True)
-        b = Embedder(untrained_model).embed(texts)
+        b = Embedder(untrained_model, backend="torch").embed(texts)  # the same library: bit-level agreement
         np.testing.assert_allclose(a, b, atol=1e-6)
 
 
