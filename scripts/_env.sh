@@ -9,7 +9,7 @@ PY="${PYTHON:-python3}"
 TORCH_SPEC="${TAGBERT_TORCH:-torch==2.13.0}"
 # one stamp per set of extras, so quickstart.sh and test.sh do not reinstall after each other
 STAMP=".venv/.tagbert-installed-${1//,/-}"
-WANT="$(cat pyproject.toml scripts/_env.sh | sha256sum | cut -c1-16)-$TORCH_SPEC"
+WANT="$(cat pyproject.toml setup.py scripts/_env.sh | sha256sum | cut -c1-16)-$TORCH_SPEC"
 
 if [ ! -x .venv/bin/python ]; then
   echo "[tagbert] creating .venv with $($PY --version)"

@@ -29,6 +29,12 @@ def _config(args, flags: dict | None = None):
     return load_config(args.config, list(args.overrides) + extra)
 
 
+def _add_backend_arg(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--backend", choices=("onnx", "torch"), default="onnx",
+                   help="onnx (default): ONNX Runtime on the model's graph, no torch import; torch: "
+                        "sentence-transformers (the same vectors)")
+
+
 def _at_least(value: int, low: int, flag: str) -> None:
     if value < low:
         raise InputError(f"{flag} must be at least {low}, got {value}")
@@ -116,9 +122,11 @@ def cmd_embed(args) -> int:
         tagsets += list(read_tagset_lines(args.input))
     if args.format is None:
         args.format = "parquet" if str(args.output or "").endswith(".parquet") else "json"
+    if args.format in ("npy", "parquet") and not args.output:  # before the model loads
+        raise InputError(f"--format {args.format} writes a binary file: give --output FILE")
     if not tagsets:
         raise InputError("no tagsets to embed (the input was empty)")
-    embedder = Embedder(args.model)
+    embedder = Embedder(args.model, backend=args.backend)
     texts = embedder.texts(tagsets)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
@@ -135,7 +143,7 @@ def cmd_probes(args) -> int:
     from .evaluation.probes import format_probes, format_probes_side_by_side, quick_probes
 
     specs = args.model or [None]
-    embedders = [Embedder(m) for m in specs]  # every model loads (or fails) before any output
+    embedders = [Embedder(m, backend=args.backend) for m in specs]  # every model loads (or fails) before any output
     results = [quick_probes(lambda texts, e=e: e.embed(texts, warn_truncation=False)) for e in embedders]
     if len(embedders) == 1:
         print(f"cosine similarity under {embedders[0].path} (meaningful edits should be low, irrelevant high):")
@@ -183,7 +191,7 @@ def cmd_neighbors(args) -> int:
 
     _at_least(args.k, 1, "--k")
     for cos, text in find_neighbors(args.tagset, args.model or str(default_model_path()), k=args.k,
-                                    corpus=args.corpus, progress=not args.quiet):
+                                    corpus=args.corpus, progress=not args.quiet, backend=args.backend):
         print(f"{cos:+.4f}\t{text}")
     return 0
 
@@ -194,7 +202,7 @@ def cmd_index(args) -> int:
 
     check_output_folder(args.output, "index", overwrite=args.overwrite)
     index = build_index(args.corpus, args.model or str(default_model_path()), args.output,
-                        progress=not args.quiet, overwrite=args.overwrite)
+                        progress=not args.quiet, overwrite=args.overwrite, backend=args.backend)
     print(f"indexed {len(index.texts):,} tagsets ({index.embeddings.shape[1]} dims, model {index.meta['model']}) "
           f"into {index.folder}")
     return 0
@@ -270,12 +278,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--model", default=None, help="tagbert-base, a model folder or a run folder (default: $TAGBERT_MODEL or tagbert-base)")
     p.add_argument("--batch-size", type=int, default=256)
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    _add_backend_arg(p)
     p.set_defaults(func=cmd_embed)
 
     p = sub.add_parser("probes", help="cosine similarities on a fixed panel of small tag edits")
     p.add_argument("--model", action="append", default=None,
                    help="tagbert-base, a model folder or a run folder (default: $TAGBERT_MODEL or tagbert-base); "
                         "repeat to compare models side by side")
+    _add_backend_arg(p)
     p.set_defaults(func=cmd_probes)
 
     p = sub.add_parser("export", help="export the encoder (ONNX, dynamic batch and sequence axes)")
@@ -309,6 +319,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="tagsets Parquet, OSM file or index folder (default: the bundled extracts); embedded "
                         "once per model and kept in an index in the cache ($TAGBERT_CACHE, ~/.cache/tagbert)")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar while a corpus is embedded")
+    _add_backend_arg(p)
     p.set_defaults(func=cmd_neighbors)
 
     p = sub.add_parser("index", help="embed a corpus once into an index folder for 'tagbert neighbors --corpus'")
@@ -318,7 +329,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--overwrite", action="store_true",
                    help="replace the output folder even if it is not a previous output of this command")
     p.add_argument("-q", "--quiet", action="store_true")
+    _add_backend_arg(p)
     p.set_defaults(func=cmd_index)
+
+    # parsed by tagbert.pretrain itself (main() hands it the arguments): listed here for --help
+    sub.add_parser("pretrain", add_help=False,
+                   help="pretrain on a prepared run: tagbert pretrain --config base (or under accelerate launch "
+                        "-m tagbert.pretrain); see tagbert pretrain --help")
 
     p = sub.add_parser("prepare", help="the data pipeline end to end: extract, tokenizer, pairs")
     p.add_argument("-q", "--quiet", action="store_true")
@@ -337,6 +354,11 @@ def main(argv: list[str] | None = None) -> int:
     import signal
     import threading
 
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if argv[:1] == ["pretrain"]:
+        from .pretrain import main as pretrain_main
+
+        return pretrain_main(argv[1:], prog="tagbert pretrain")
     parser = build_parser()
     args = parser.parse_args(argv)
     main_thread = threading.current_thread() is threading.main_thread()

@@ -445,9 +445,34 @@ def load_config(path: str | Path | None = None, overrides: list[str] | None = No
     """Load a YAML run config (or the defaults when ``path`` is None) plus overrides."""
     data: dict = {}
     if path is not None:
-        data = _read_yaml(Path(path))
+        data = _read_yaml(config_path(path))
     data = apply_overrides(data, overrides or [])
     return from_dict(cls, data)
+
+
+def shipped_configs() -> list[str]:
+    """The names of the configs that ship in the package (``configs/*.yaml`` of the checkout)."""
+    from importlib import resources
+
+    try:
+        files = resources.files("tagbert.configs").iterdir()
+    except (ModuleNotFoundError, FileNotFoundError):
+        return []
+    return sorted(f.name[:-5] for f in files if f.name.endswith(".yaml"))
+
+
+def config_path(spec: str | Path) -> Path:
+    """A config argument as a file: a path as given, or the name of a shipped config (``base``,
+    ``cpu``, ``paper``, ``tiny``), which works from any folder after install."""
+    p = Path(spec)
+    if p.exists() or p.suffix in (".yaml", ".yml") or len(p.parts) != 1:
+        return p
+    from importlib import resources
+
+    if str(spec) not in shipped_configs():
+        raise ConfigError(f"config not found: {spec} is no file and no shipped config "
+                          f"({', '.join(shipped_configs()) or 'none installed'})")
+    return Path(str(resources.files("tagbert.configs").joinpath(f"{spec}.yaml")))
 
 
 def _read_yaml(p: Path) -> dict:

@@ -11,7 +11,12 @@ from .config import RunConfig, to_dict
 from .errors import InputError
 from .runs import RunFolder
 
-TEMPLATE = Path(__file__).resolve().parent.parent / "model_cards" / "tagbert.md"
+def template_path() -> Path:
+    """``model_cards/tagbert.md`` of the checkout, which the package ships as
+    ``tagbert.model_cards`` (setup.py maps the folder in)."""
+    from importlib import resources
+
+    return Path(str(resources.files("tagbert.model_cards").joinpath("tagbert.md")))
 
 
 def card_values(cfg: RunConfig, results: dict, run: RunFolder) -> dict[str, object]:
@@ -42,12 +47,12 @@ def card_values(cfg: RunConfig, results: dict, run: RunFolder) -> dict[str, obje
 def write_model_card(folder: Path, cfg: RunConfig, results: dict, run: RunFolder) -> Path:
     """``folder/README.md`` from the template; a field the template names but the run lacks is an
     error, never a ``${name}`` left in the card."""
-    if not TEMPLATE.is_file():
-        raise InputError(f"model card template not found: {TEMPLATE}")
+    if not template_path().is_file():
+        raise InputError(f"model card template not found: {template_path()}")
     try:
-        text = Template(TEMPLATE.read_text(encoding="utf-8")).substitute(card_values(cfg, results, run))
+        text = Template(template_path().read_text(encoding="utf-8")).substitute(card_values(cfg, results, run))
     except KeyError as e:
-        raise InputError(f"{TEMPLATE}: the template names ${{{e.args[0]}}}, which a run does not have") from None
+        raise InputError(f"{template_path()}: the template names ${{{e.args[0]}}}, which a run does not have") from None
     out = folder / "README.md"
     out.write_text(text, encoding="utf-8")
     return out

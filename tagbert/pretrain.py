@@ -1,6 +1,8 @@
 """Pretrain the tag BERT: ``accelerate launch tagbert/pretrain.py --config configs/cpu.yaml``.
 
-Also runs as ``python tagbert/pretrain.py --config ...`` (one process). Config values can be
+Also runs as ``tagbert pretrain --config cpu`` or ``python tagbert/pretrain.py --config ...`` (one
+process), and as ``accelerate launch -m tagbert.pretrain --config base`` from an installed
+package. ``--config`` takes a file or a shipped config's name. Config values can be
 overridden: ``--set train.max_steps=100``. ``--resume`` continues from the newest checkpoint.
 The last line printed is the path of the final model folder.
 """
@@ -20,9 +22,10 @@ import argparse  # noqa: E402
 from tagbert.errors import TagbertError, error_line  # noqa: E402
 
 
-def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="tagbert/pretrain.py", description=__doc__.splitlines()[0])
-    p.add_argument("--config", required=True, help="YAML run config, e.g. configs/cpu.yaml")
+def build_parser(prog: str = "tagbert/pretrain.py") -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog=prog, description=__doc__.splitlines()[0])
+    p.add_argument("--config", required=True,
+                   help="YAML run config: a file (configs/cpu.yaml) or a shipped config's name (base, cpu, paper, tiny)")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="SECTION.KEY=VALUE",
                    help="override a config value (repeatable)")
     p.add_argument("--resume", action="store_true", help="continue from the newest checkpoint of the run")
@@ -33,8 +36,8 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+def main(argv: list[str] | None = None, prog: str = "tagbert/pretrain.py") -> int:
+    args = build_parser(prog).parse_args(argv)
     try:
         from tagbert.config import load_config
         from tagbert.runs import RunFolder

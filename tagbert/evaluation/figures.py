@@ -12,7 +12,13 @@ from ..io import read_jsonl, save_figure
 from ..tags import Tagset, parse, serialize
 from .metrics import primary_feature, unit
 
-PANEL_FILE = Path(__file__).resolve().parents[2] / "eval" / "panels" / "heatmap.txt"
+def _panel_file() -> Path:
+    """eval/panels/heatmap.txt of the checkout, shipped as ``tagbert.panels`` (setup.py)."""
+    from importlib import resources
+
+    return Path(str(resources.files("tagbert.panels").joinpath("heatmap.txt")))
+
+
 DEFAULT_PANEL = [
     "highway=residential;lanes=1", "highway=residential;lanes=2", "highway=residential;lanes=3",
     "highway=residential;lanes=4", "highway=residential;lanes=2;oneway=yes",
@@ -24,7 +30,7 @@ DEFAULT_PANEL = [
 def read_panel(path: str | Path | None = None) -> list[str]:
     """The heat-map panel: one tagset a line of ``path`` (default eval/panels/heatmap.txt, or a
     built-in panel where that file is missing); ``#`` lines are comments."""
-    p = Path(path) if path is not None else PANEL_FILE
+    p = Path(path) if path is not None else _panel_file()
     if path is not None and not p.is_file():
         raise InputError(f"panel file not found: {p}")
     if not p.is_file():

@@ -1,0 +1,1 @@
+"""The evaluation panels (installed as tagbert.panels; setup.py maps this folder in)."""
