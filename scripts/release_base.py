@@ -78,6 +78,10 @@ def main() -> int:
                                                         ("pretraining", args.train_seconds)) if s is not None]
     if parts:
         timing = f"Wall time on the 2-core CPU it was trained on: {', '.join(parts)}.\n\n"
+    card += ("\n## ONNX graph\n\n`onnx/model.onnx` is this encoder as an ONNX graph (`input_ids, attention_mask -> "
+             "embedding`), checked against PyTorch; `onnx/tagbert_onnx.json` records the sha256 of the weights it "
+             "was built from. `tagbert embed`, `probes`, `neighbors` and `index` run it under ONNX Runtime without "
+             "importing torch.\n")
     card += ("\n## Reproduce\n\n```bash\n./scripts/train_base.sh   # configs/base.yaml: prepare, pretrain, "
              "eval, copy here\n```\n\n" + timing + evaluation_section(metrics))
     with atomic_path(DEST, is_dir=True) as tmp:
