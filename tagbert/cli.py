@@ -303,7 +303,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--run", default="runs/quickstart", help="run folder with tagsets.parquet and pairs/")
     p.add_argument("--suites", default=None,
                    help="comma-separated subset of sensitivity,retrieval,neighbors,linear_probes,"
-                        "generalisation,figures")
+                        "generalisation,class_separation,figures")
     p.add_argument("--max-bases", type=int, default=3000, help="run tagsets sampled as bases for the edit probes")
     p.add_argument("--k", type=int, default=10, help="neighbours / retrieval cut-off")
     p.add_argument("--panel", default=None, help="heat-map panel file (default eval/panels/heatmap.txt)")

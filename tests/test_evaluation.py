@@ -280,3 +280,22 @@ def test_bad_inputs_one_line(argv, tmp_path, tiny_run, capsys):
     rc = main(argv)
     err = capsys.readouterr().err.strip()
     assert rc != 0 and len(err.splitlines()) == 1 and "error" in err
+
+
+def test_class_separation_sees_a_collapse_and_a_spread():
+    """The suite's numbers on two made-up embeddings: every value the same vector (collapse), and
+    one orthogonal vector per value (apart)."""
+    from tagbert.evaluation.class_separation import class_separation_scores, class_texts, class_values
+
+    values = class_values()
+    assert {"amenity", "shop", "cuisine", "surface", "landuse"} <= set(values)
+    assert "pharmacy" in values["amenity"] and "bar" in values["amenity"] and len(values["shop"]) == 60
+    texts = class_texts(values)
+    assert texts["cuisine"][0].startswith("amenity=restaurant;cuisine=")
+    same = class_separation_scores(lambda xs: np.ones((len(xs), 4)), texts, values)
+    apart = class_separation_scores(lambda xs: np.eye(len(xs)), texts, values)
+    for key in values:
+        assert same[key]["mean_cos"] == pytest.approx(1.0) and same[key]["share_above_0.90"] == 1.0
+        assert apart[key]["mean_cos"] == pytest.approx(0.0) and apart[key]["share_above_0.95"] == 0.0
+        a, b, cos = apart[key]["most_confused"][0]
+        assert a != b and a in values[key] and cos == pytest.approx(0.0)

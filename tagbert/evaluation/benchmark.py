@@ -11,8 +11,8 @@ from pathlib import Path
 from ..errors import InputError
 from ..io import write_text
 from .data import load_run, real_part, run_matcher
-from .evaluators import (SUITES, Evaluator, Figures, Generalisation, LinearProbes, Neighbours, Retrieval,
-                         Sensitivity)
+from .evaluators import (SUITES, ClassSeparation, Evaluator, Figures, Generalisation, LinearProbes, Neighbours,
+                         Retrieval, Sensitivity)
 from .figures import read_panel, slugs_for
 from .models import CachedEmbed, EvalModel, resolve_models
 from .report import render_report, tables
@@ -47,6 +47,7 @@ def run_eval(model_specs: list[str], out_dir: str | Path, run_dir: str | Path = 
         "neighbors": lambda: Neighbours(data.tagsets, k, matcher),
         "linear_probes": lambda: LinearProbes(data.tagsets, seed),
         "generalisation": lambda: Generalisation(run, full, matcher, seed=seed, max_bases=min(max_bases, 1500)),
+        "class_separation": ClassSeparation,
         "figures": lambda: Figures(read_panel(panel), data.tagsets, out, slugs_for([m.name for m in models])),
     }
     built: dict[str, Evaluator] = {s: make[s]() for s in dict.fromkeys(suites)}

@@ -22,6 +22,9 @@ Suites (in order of importance):
 * ``generalisation``: the sensitivity edits per source on data training never saw (held-out presets,
   a held-out real extract, held-out irrelevant-key families) beside the in-domain figures
   (:mod:`tagbert.evaluation.generalisation`).
+* ``class_separation``: the bare tagsets of each word-valued key's values (``amenity=pharmacy``,
+  ``amenity=bar``, ...) from the iD presets; mean pairwise cosine and the share of pairs above
+  0.90 / 0.95, the most confused pairs in metrics.json (:mod:`tagbert.evaluation.class_separation`).
 * ``figures``: cosine heat map on a fixed panel, 2-D PCA by primary key, training loss curve
   (:mod:`tagbert.evaluation.figures`).
 
@@ -34,6 +37,7 @@ from pathlib import Path
 
 from ..relevance import KeyMatcher
 from ..tags import Tagset
+from .class_separation import class_separation_scores, class_texts, class_values
 from .data import RunData
 from .figures import plot_heatmap, plot_loss, plot_pca
 from .generalisation import build_generalisation, generalisation_edits, generalisation_rows, generalisation_scores
@@ -43,7 +47,7 @@ from .neighbours import neighbor_scores
 from .retrieval import build_retrieval, retrieval_scores
 from .sensitivity import build_edits, sensitivity_scores
 
-SUITES = ("sensitivity", "retrieval", "neighbors", "linear_probes", "generalisation", "figures")
+SUITES = ("sensitivity", "retrieval", "neighbors", "linear_probes", "generalisation", "class_separation", "figures")
 Row = tuple[str, str, float, str]   # (table title, row label, value, the table's note)
 
 
@@ -179,6 +183,31 @@ class Generalisation(Evaluator):
                 "(tagbert/evaluation/generalisation.py).")
         return [("generalisation (per source)", row, v, note)
                 for row, v in generalisation_rows(results.get("generalisation") or {})]
+
+
+class ClassSeparation(Evaluator):
+    """Bare tagsets of every value of the word-valued keys (no run data: the shipped iD presets)."""
+
+    name = "class_separation"
+
+    def __init__(self):
+        super().__init__()
+        self.values = class_values()
+        self.texts = class_texts(self.values)
+
+    def __call__(self, embed, model=None) -> dict:
+        return {"class_separation": class_separation_scores(embed, self.texts, self.values)}
+
+    def rows(self, results: dict) -> list[Row]:
+        note = ("pairwise cosine of the bare tagsets of a key's values (iD presets; cuisine on a restaurant, "
+                "surface on a residential road); distinct values should be far apart. The most confused "
+                "pairs are in metrics.json.")
+        out: list[Row] = []
+        for key, v in (results.get("class_separation") or {}).items():
+            label = f"{key} ({v['values']} values)"
+            out.append(("class separation: mean pairwise cosine", label, v["mean_cos"], note))
+            out.append(("class separation: share of pairs above 0.90", label, v["share_above_0.90"], note))
+        return out
 
 
 class Figures(Evaluator):
