@@ -20,6 +20,7 @@ import json
 from pathlib import Path
 
 from .errors import InputError
+from .io import write_text
 from .tokenizer import write_portable_tokenizer
 
 MODULE_TYPES = {"Transformer": "sentence_transformers.models.Transformer",
@@ -39,7 +40,8 @@ def _read(path: Path):
 
 
 def _write(path: Path, obj) -> None:
-    path.write_text(json.dumps(obj, indent=2, ensure_ascii=False) + "\n", encoding="utf-8")
+    # each file whole, old or new: a run killed while a checkpoint is made portable still resumes
+    write_text(path, json.dumps(obj, indent=2, ensure_ascii=False) + "\n")
 
 
 def _pooling_config(cfg: dict) -> dict:

@@ -40,7 +40,7 @@ from pathlib import Path
 
 from .config import TokenizerConfig
 from .errors import InputError
-from .io import atomic_path
+from .io import atomic_path, write_text
 from .splits import in_share
 from .tags import serialize
 
@@ -477,11 +477,12 @@ def write_portable_tokenizer(folder: str | Path) -> None:
         cfg.pop(key, None)
     cfg["tokenizer_class"] = "PreTrainedTokenizerFast"
     cfg["model_input_names"] = list(MODEL_INPUT_NAMES)
-    cfg_path.write_text(json.dumps(cfg, indent=2, ensure_ascii=False) + "\n", encoding="utf-8")
+    # each file replaced whole (old or new, never half: a checkpoint is rewritten after it is saved)
+    write_text(cfg_path, json.dumps(cfg, indent=2, ensure_ascii=False) + "\n")
     tok = json.loads(tok_path.read_text(encoding="utf-8"))
     new = with_sdtagnet_text(tok)
     if new is not tok:
-        tok_path.write_text(json.dumps(new, indent=2, ensure_ascii=False), encoding="utf-8")
+        write_text(tok_path, json.dumps(new, indent=2, ensure_ascii=False))
 
 
 def load_tokenizer(path: str | Path):
