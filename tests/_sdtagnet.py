@@ -2,8 +2,10 @@
 SDTagNet's Dockerfile resolves to (unpinned sentence-transformers on Python 3.8 with torch 1.11:
 sentence-transformers 3.2.x with transformers 4.46.x), built once and reused.
 
-It lives in ``.venv-sdtagnet/`` at the repository root (or ``$TAGBERT_SDTAGNET_VENV``); torch is
-the version this machine's own environment has, so no CUDA build is downloaded.
+It lives in tagbert's cache (``$TAGBERT_SDTAGNET_VENV``, else ``$XDG_CACHE_HOME/tagbert`` or
+``~/.cache/tagbert``, as ``venv-sdtagnet``), outside the checkout, so a fresh clone on the same
+machine reuses it; a stamp of the pins decides whether it is current. torch is the version this
+machine's own environment has, so no CUDA build is downloaded.
 """
 from __future__ import annotations
 
@@ -16,7 +18,6 @@ from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parent.parent
 CLIENT = Path(__file__).resolve().parent / "sdtagnet_client.py"
 PINS = ["sentence-transformers==3.2.1", "transformers==4.46.3"]
 
@@ -29,7 +30,9 @@ def _torch_pin() -> str:
 
 def sdtagnet_python() -> Path:
     """The Python of SDTagNet's environment, created on first use (a lock serialises builders)."""
-    venv = Path(os.environ.get("TAGBERT_SDTAGNET_VENV", ROOT / ".venv-sdtagnet"))
+    xdg = os.environ.get("XDG_CACHE_HOME")
+    default = (Path(xdg) if xdg else Path.home() / ".cache") / "tagbert" / "venv-sdtagnet"
+    venv = Path(os.environ.get("TAGBERT_SDTAGNET_VENV", default))
     py = venv / "bin" / "python"
     want = " ".join([_torch_pin(), *PINS])
     stamp = venv / ".tagbert-pins"
