@@ -3,7 +3,6 @@ output formats. ``tagbert embed`` is a thin wrapper around this module."""
 from __future__ import annotations
 
 import json
-import os
 import sys
 import warnings
 from collections.abc import Iterable, Iterator
@@ -61,7 +60,7 @@ class Embedder:
 
     def __init__(self, model_path: str | Path | None = None, device: str | None = None, *, backend: str = "onnx"):
         from .checks import check_model_folder
-        from .onnx_encoder import has_cls_pooling, load_tokenizer_json, max_seq_length
+        from .onnx_encoder import has_cls_pooling, load_tokenizer_json
         from .pretrained import resolve_model
 
         if backend not in BACKENDS:
