@@ -4,6 +4,6 @@ them into the package (tagbert.configs, tagbert.model_cards, tagbert.panels). Ev
 in pyproject.toml."""
 from setuptools import find_packages, setup
 
-MAPPED = {"tagbert.configs": "configs", "tagbert.model_cards": "model_cards", "tagbert.panels": "eval/panels"}
+MAPPED = {"tagbert.configs": "configs", "tagbert.model_cards": "model_cards", "tagbert.panels": "benchmarks/panels"}
 
 setup(packages=find_packages(include=["tagbert", "tagbert.*"]) + list(MAPPED), package_dir=MAPPED)

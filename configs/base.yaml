@@ -7,7 +7,7 @@
 #   generated irrelevant tags. South-east Finland, 5% of the presets and three irrelevant-key
 #   families (gnis, uk, canada) are held out, so that `tagbert eval --run runs/base` measures data and
 #   keys training never saw (the price: tagbert-base never saw those families varied).
-#   Three additions for the third release (docs/results.md, "Tenth release candidate"):
+#   Three additions for the third release (docs/results.md, "tagbert-base: the shipped release"):
 #   400 invented import databases (coined_imports: namespaces no list names, so invariance is learnt
 #   for import tags in general: the withheld families went from 0.904-0.931 to 0.977), 30% of the
 #   synthetic road attribute values taken from the real inputs (real_values: `surface=cobblestone`
@@ -16,7 +16,7 @@
 # - pairs: 4 pairs per group (the paper's 20 is for a planet of groups; a CPU budget sees a third of
 #   an epoch, so more distinct groups teach more than repeats); positives get generated irrelevant
 #   tags (at most 4 per text: tokens are what a CPU step pays for), anchors too; one-edit hard
-#   negatives favour road/lane and POI keys 4:1 and edit numbers to their neighbours.
+#   negatives favour road/lane and POI keys 4:1 and edit numbers to their neighbors.
 #   (pairs.swap_names 0.3 was tried for a third release and not shipped: docs/results.md.)
 # - tokenizer: 12,000 tokens; tags whose value is a number or yes/no are single tokens
 #   (tokenizer.whole_tags: numbers: `lanes=2`, `maxspeed=50`, `oneway=yes`), because the first
@@ -56,7 +56,7 @@ pairs:
   anchor_irrelevant: 0.4
   hard_negatives: true
   focus_keys_weight: 4.0
-  numeric_neighbours: 0.6
+  numeric_neighbors: 0.6
   seed: 0
 model:
   hidden_size: 144

@@ -4,7 +4,7 @@
 # rate 1e-3 with 10% warm-up, fp16, 20 pairs per unique relevant tagset, on every unique tagset of
 # the planet. Differences, each on purpose:
 # - the loss masks same-group candidates (the authors' unmasked loss pushes apart in-batch texts
-#   that share relevant tags; see tagbert/loss.py);
+#   that share relevant tags; see tagbert/training/loss.py);
 # - the corpus adds the iD presets and generated irrelevant tags (data.synthetic_tagsets,
 #   pairs.generated_irrelevant), as configs/base.yaml does; set them to 0 for the authors' data alone.
 # Meant for large OSM inputs (countries, the planet) on GPUs: list your files under data.inputs.

@@ -1,5 +1,5 @@
 #!/usr/bin/env python
-"""Build ``tagbert/data/presets.json.gz`` (the data of ``tagbert.synthetic``) from the iD editor's
+"""Build ``tagbert/resources/presets.json.gz`` (the data of ``tagbert.synth.presets``) from the iD editor's
 tagging schema, the npm package ``@openstreetmap/id-tagging-schema`` (ISC licence).
 
     python scripts/build_presets.py                      # npm pack the pinned version, build
@@ -11,7 +11,7 @@ geometries, the resolved ``fields`` and ``moreFields`` (as iD resolves them: ``{
 ``{@templates/...}`` references expand to that preset's fields; a preset without fields takes its
 parent's, the id minus its last part; an inherited field of a key the preset's own tags or fields
 already set is skipped) and a weight (``PRESET_WEIGHTS``). Per field it keeps what
-``tagbert.synthetic.Field`` holds. Skipped: templates, deprecated presets (iD offers a
+``tagbert.synth.presets.Field`` holds. Skipped: templates, deprecated presets (iD offers a
 ``replacement``), unsearchable generic presets (``amenity=*``), presets with a ``*`` that no field
 option can fill (``shop=*``: the ``shop`` field has no options in the schema), free-text fields
 and fields whose keys are all irrelevant (``tagbert.relevance``). The output is deterministic:
@@ -33,7 +33,7 @@ from pathlib import Path
 
 from tagbert.io import atomic_path, write_text
 from tagbert.relevance import KeyMatcher
-from tagbert.synthetic import Field
+from tagbert.synth.presets import Field
 
 PACKAGE = "@openstreetmap/id-tagging-schema"
 VERSION = "6.19.2"
@@ -110,7 +110,7 @@ def field_options(field_id: str, fields: dict) -> list[str]:
 
 
 def compact_field(field_id: str, fields: dict, matcher: KeyMatcher) -> Field | None:
-    """The field as ``tagbert.synthetic`` uses it, or None when it can never write a relevant tag."""
+    """The field as ``tagbert.synth.presets`` uses it, or None when it can never write a relevant tag."""
     raw = fields[field_id]
     f = Field(field_id, raw["type"], raw.get("key"), tuple(raw.get("keys", ())),
               tuple(field_options(field_id, fields)), raw.get("minValue"), raw.get("maxValue"),
@@ -255,7 +255,7 @@ def license_text(schema_dir: Path, version: str) -> str:
     isc = (schema_dir / "LICENSE.md").read_text(encoding="utf-8").strip()
     return f"""# Licence of `presets.json.gz`
 
-`tagbert/data/presets.json.gz` is derived from the npm package `{PACKAGE}`
+`tagbert/resources/presets.json.gz` is derived from the npm package `{PACKAGE}`
 version {version}, the tagging schema of the iD editor
 (https://github.com/openstreetmap/id-tagging-schema): its `dist/presets.json` and
 `dist/fields.json`, reduced by `scripts/build_presets.py` (field references resolved, free-text

@@ -1,13 +1,46 @@
 """tagbert: pretrain a small BERT on OpenStreetMap tags and hand the encoder to HD-map models."""
-from .errors import ConfigError, InputError, TagbertError, TagParseError
-from .pretrained import pretrained_path
-from .tags import Tagset, parse, serialize
+import sys as _sys
 
-__version__ = "0.1.0"
-__all__ = ["Tagset", "TagEncoder", "embed", "parse", "serialize", "pretrained_path", "TagbertError",
+from .errors import ConfigError, InputError, TagbertError, TagParseError
+from .inference.pretrained import pretrained_path
+from .tags import Tagset, parse, serialize
+from .version import __version__
+
+__all__ = ["__version__", "Tagset", "TagEncoder", "embed", "parse", "serialize", "pretrained_path", "TagbertError",
            "TagParseError", "InputError", "ConfigError"]
 
 _EMBEDDERS: dict = {}
+
+# Modules that moved while files written before the move still name them: every checkpoint's
+# training_args.bin pickles the batch sampler class by its import path (tagbert 0.1.0 before the
+# layout of docs/architecture.md: tagbert.sampler). Unpickling imports the old path; it gets the new module.
+MOVED_MODULES = {"tagbert.sampler": "tagbert.training.sampler"}
+
+
+class _MovedModuleFinder:
+    """Imports a name of :data:`MOVED_MODULES` as the module it moved to (the same module object)."""
+
+    @staticmethod
+    def find_spec(name, path=None, target=None):
+        if name not in MOVED_MODULES:
+            return None
+        from importlib.machinery import ModuleSpec
+
+        return ModuleSpec(name, _MovedModuleFinder)
+
+    @staticmethod
+    def create_module(spec):
+        import importlib
+
+        return importlib.import_module(MOVED_MODULES[spec.name])
+
+    @staticmethod
+    def exec_module(module):
+        pass  # the module it moved to is already executed
+
+
+if _MovedModuleFinder not in _sys.meta_path:
+    _sys.meta_path.append(_MovedModuleFinder)
 
 
 def embed(tagsets, model=None, *, backend: str = "onnx", batch_size: int = 256):
@@ -15,8 +48,8 @@ def embed(tagsets, model=None, *, backend: str = "onnx", batch_size: int = 256):
     ``model`` (default: ``$TAGBERT_MODEL`` or tagbert-base). The default backend is ONNX Runtime,
     which imports no torch; ``backend="torch"`` gives the same vectors through sentence-transformers.
     The model is loaded once per (model, backend) and kept for later calls."""
-    from .embedding import Embedder
-    from .pretrained import resolve_model
+    from .inference.embedding import Embedder
+    from .inference.pretrained import resolve_model
 
     key = (str(resolve_model(model)), backend)
     if key not in _EMBEDDERS:
@@ -27,7 +60,7 @@ def embed(tagsets, model=None, *, backend: str = "onnx", batch_size: int = 256):
 def __getattr__(name):
     # TagEncoder pulls in torch and transformers: import it only when asked for
     if name == "TagEncoder":
-        from .encoder import TagEncoder
+        from .inference.encoder import TagEncoder
 
         return TagEncoder
     raise AttributeError(f"module 'tagbert' has no attribute {name!r}")

@@ -42,7 +42,7 @@ def _at_least(value: int, low: int, flag: str) -> None:
 
 # -- commands ---------------------------------------------------------------------------------------
 def cmd_extract(args) -> int:
-    from .extract import extract
+    from .data.extract import extract
 
     check_output_file(args.output)
     if args.threads is not None:
@@ -54,7 +54,7 @@ def cmd_extract(args) -> int:
 
 
 def cmd_merge(args) -> int:
-    from .extract import merge
+    from .data.extract import merge
 
     check_output_file(args.output)
     if args.threads is not None:
@@ -66,7 +66,7 @@ def cmd_merge(args) -> int:
 
 
 def cmd_tokenizer(args) -> int:
-    from .tokenizer import train_tokenizer
+    from .data.tokenizer import train_tokenizer
 
     cfg = _config(args, {"tokenizer.vocab_size": args.vocab_size, "tokenizer.whole_tags": args.whole_tags})
     check_output_folder(args.output, "tokenizer", overwrite=args.overwrite)
@@ -76,14 +76,14 @@ def cmd_tokenizer(args) -> int:
 
 
 def cmd_pairs(args) -> int:
-    from .corpus import pairs_generator
-    from .pairs import build_pairs
-    from .relevance import KeyMatcher
+    from .data.corpus import pairs_generator
+    from .data.pairs import build_pairs
+    from .synth.coined import run_matcher
 
     cfg = _config(args, {"pairs.pairs_per_group": args.pairs_per_group, "pairs.val_fraction": args.val_fraction,
                          "pairs.seed": args.seed, "pairs.hard_negatives": True if args.hard_negatives else None})
     check_output_folder(args.output, "pairs", overwrite=args.overwrite)
-    matcher = KeyMatcher.of_run(cfg)
+    matcher = run_matcher(cfg)
     report = build_pairs(args.tagsets, args.output, cfg.pairs, matcher, generator=pairs_generator(cfg, matcher),
                          memory_limit=args.memory_limit, temp_directory=args.temp_dir, overwrite=args.overwrite)
     print(json.dumps(report, indent=2))
@@ -91,7 +91,7 @@ def cmd_pairs(args) -> int:
 
 
 def cmd_prepare(args) -> int:
-    from .prepare import prepare
+    from .data.prepare import prepare
 
     cfg = _config(args)
     check_output_folder(cfg.data.out_dir)  # the run folder keeps other files; its parts follow the rule
@@ -103,7 +103,7 @@ def cmd_prepare(args) -> int:
 def cmd_embed(args) -> int:
     import warnings
 
-    from .embedding import Embedder, parse_line, read_tagset_lines, write_embeddings
+    from .inference.embedding import Embedder, parse_line, read_tagset_lines, write_embeddings
 
     _at_least(args.batch_size, 1, "--batch-size")
     if args.output:
@@ -115,7 +115,7 @@ def cmd_embed(args) -> int:
         args.input = "-"
     tagsets = [parse_line(t, f"argument {i + 1}") for i, t in enumerate(args.tagsets)]
     if args.input is not None and str(args.input).endswith(".parquet"):
-        from .extract import iter_tagsets, read_tagsets
+        from .data.tagsets import iter_tagsets, read_tagsets
 
         tagsets += [ts for ts, _ in iter_tagsets(read_tagsets(args.input)) if len(ts)]
     elif args.input is not None:
@@ -139,7 +139,7 @@ def cmd_embed(args) -> int:
 
 
 def cmd_probes(args) -> int:
-    from .embedding import Embedder
+    from .inference.embedding import Embedder
     from .evaluation.probes import format_probes, format_probes_side_by_side, quick_probes
 
     specs = args.model or [None]
@@ -156,8 +156,8 @@ def cmd_probes(args) -> int:
 
 
 def cmd_export(args) -> int:
-    from .export import export_onnx
-    from .checks import check_model_folder
+    from .inference.export import export_onnx
+    from .inference.pretrained import check_model_folder
 
     check_model_folder(args.model)
     if not args.onnx:
@@ -186,8 +186,8 @@ def cmd_eval(args) -> int:
 
 
 def cmd_neighbors(args) -> int:
-    from .embedding import default_model_path
-    from .neighbors import find_neighbors
+    from .inference.embedding import default_model_path
+    from .inference.index import find_neighbors
 
     _at_least(args.k, 1, "--k")
     for cos, text in find_neighbors(args.tagset, args.model or str(default_model_path()), k=args.k,
@@ -197,8 +197,8 @@ def cmd_neighbors(args) -> int:
 
 
 def cmd_index(args) -> int:
-    from .embedding import default_model_path
-    from .neighbors import build_index
+    from .inference.embedding import default_model_path
+    from .inference.index import build_index
 
     check_output_folder(args.output, "index", overwrite=args.overwrite)
     index = build_index(args.corpus, args.model or str(default_model_path()), args.output,
@@ -294,7 +294,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("-o", "--output", required=True, help="output .onnx file")
     p.set_defaults(func=cmd_export)
 
-    p = sub.add_parser("eval", help="evaluate models and baselines: probes, retrieval, neighbours, linear probes")
+    p = sub.add_parser("eval", help="evaluate models and baselines: probes, retrieval, neighbors, linear probes")
     p.add_argument("models", nargs="+", metavar="MODEL",
                    help="model folders or baselines: minilm, bag-of-tags, bag-of-relevant-tags, random-tagbert; "
                         "a folder is fed the text format it reads, or the one a suffix names "
@@ -305,8 +305,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="comma-separated subset of sensitivity,retrieval,neighbors,linear_probes,"
                         "generalisation,class_separation,figures")
     p.add_argument("--max-bases", type=int, default=3000, help="run tagsets sampled as bases for the edit probes")
-    p.add_argument("--k", type=int, default=10, help="neighbours / retrieval cut-off")
-    p.add_argument("--panel", default=None, help="heat-map panel file (default eval/panels/heatmap.txt)")
+    p.add_argument("--k", type=int, default=10, help="neighbors / retrieval cut-off")
+    p.add_argument("--panel", default=None, help="heat-map panel file (default benchmarks/panels/heatmap.txt)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bars")
     p.set_defaults(func=cmd_eval)

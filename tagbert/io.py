@@ -17,6 +17,8 @@ from importlib import resources
 from pathlib import Path
 
 BUNDLED = "bundled"
+# Names libosmium reads as OSM data; a tagsets Parquet never has them (extract, read_tagsets, index).
+OSM_SUFFIXES = (".pbf", ".osm", ".osm.bz2", ".osm.gz", ".opl", ".o5m", ".osc", ".osc.gz", ".osc.bz2")
 
 
 def cache_dir() -> Path:
@@ -31,7 +33,7 @@ def cache_dir() -> Path:
 
 def bundled_osm_files() -> list[Path]:
     """The OSM extracts shipped inside the package (© OpenStreetMap contributors, ODbL 1.0)."""
-    root = Path(str(resources.files("tagbert.data").joinpath("osm")))
+    root = Path(str(resources.files("tagbert.resources").joinpath("osm")))
     return sorted(root.glob("*.osm.pbf"))
 
 

@@ -44,7 +44,7 @@ def main(argv: list[str] | None = None, prog: str = "tagbert/pretrain.py") -> in
 
         cfg = load_config(args.config, args.overrides)
         RunFolder.of(cfg).require_prepared()  # an unprepared run fails before torch & co. load (seconds)
-        from tagbert.training import pretrain
+        from tagbert.training.trainer import pretrain
 
         model_dir = pretrain(cfg, resume=args.resume, progress=not args.no_progress, overwrite=args.overwrite)
     except (TagbertError, OSError, UnicodeDecodeError) as e:

@@ -1,7 +1,7 @@
 """Which tag keys are irrelevant: names, identifying/contact data and annotation artifacts.
 
 Two tagsets are a positive pair when their *relevant subsets* (the tags left after removing the
-irrelevant keys) are equal. The default list is the data file ``tagbert/data/irrelevant_keys.txt``.
+irrelevant keys) are equal. The default list is the data file ``tagbert/resources/irrelevant_keys.txt``.
 
 Pattern syntax, one per line (``#`` starts a comment):
 
@@ -15,6 +15,7 @@ Matching is case-sensitive, as OSM keys are.
 """
 from __future__ import annotations
 
+import json
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 from functools import lru_cache
@@ -25,17 +26,22 @@ from .errors import ConfigError
 from .tags import Tagset
 
 DEFAULT_LIST = "irrelevant_keys.txt"
+FAMILY_FILE = "irrelevant/families.json"
+COINED_FAMILY = "coined_imports"
+"""The family of the invented import databases (tagbert.synth.coined), beside the list's own."""
 _MEMO_KEYS = 1 << 18  # OSM has about 100k distinct keys in use; a bound all the same
 
 
 @dataclass(frozen=True)
-class _Patterns:
+class KeyPatterns:
+    """A compiled set of key patterns: exact keys, ``prefix:*`` and ``*:suffix``."""
+
     exact: frozenset[str] = frozenset()
     prefixes: tuple[str, ...] = ()
     suffixes: tuple[str, ...] = ()
 
     @classmethod
-    def build(cls, patterns: Iterable[str]) -> "_Patterns":
+    def build(cls, patterns: Iterable[str]) -> "KeyPatterns":
         exact, pre, suf = set(), set(), set()
         for p in patterns:
             if not isinstance(p, str) or not p or any(c.isspace() for c in p):
@@ -67,7 +73,7 @@ class _Patterns:
 def read_pattern_file(path: str | Path | None = None) -> list[str]:
     """The patterns of a list file (``!`` exceptions included), comments and blanks removed."""
     if path is None:
-        text = resources.files("tagbert.data").joinpath(DEFAULT_LIST).read_text(encoding="utf-8")
+        text = resources.files("tagbert.resources").joinpath(DEFAULT_LIST).read_text(encoding="utf-8")
         where = DEFAULT_LIST
     else:
         p = Path(path)
@@ -98,16 +104,24 @@ def relevance_patterns(cfg) -> list[str]:
     return read_pattern_file(cfg.file) + list(cfg.extra) + ["!" + k for k in cfg.keep]
 
 
-def run_relevance_patterns(cfg) -> list[str]:
-    """The key patterns of a RunConfig: :func:`relevance_patterns` of ``cfg.relevance``, plus
-    ``namespace:*`` for each invented import database of ``cfg.data.coined_imports``
-    (tagbert/coined_imports.py), which the run's generator writes as irrelevant tags."""
-    patterns = relevance_patterns(cfg.relevance)
-    if cfg.data.coined_imports:
-        from .coined_imports import coined_patterns
+@lru_cache(maxsize=1)
+def _families() -> dict[str, tuple[str, ...]]:
+    raw = resources.files("tagbert.resources").joinpath(FAMILY_FILE).read_text(encoding="utf-8")
+    return {name: tuple(patterns) for name, patterns in json.loads(raw)["families"].items()}
 
-        patterns += coined_patterns(cfg.data.coined_imports)
-    return patterns
+
+def families() -> dict[str, tuple[str, ...]]:
+    """The irrelevant-key families: each pattern of the bundled list in exactly one family
+    (``names``, ``tiger``, ...), as ``resources/irrelevant/families.json`` has them. The
+    irrelevant-tag generator writes one bundle of tags per family; ``data.heldout_families``
+    names them."""
+    return dict(_families())
+
+
+def family_names(coined_imports: bool = False) -> list[str]:
+    """The names a config may give as a family (with ``coined_imports``: the invented import
+    databases' family, :data:`COINED_FAMILY`, too)."""
+    return list(_families()) + ([COINED_FAMILY] if coined_imports else [])
 
 
 @dataclass(frozen=True)
@@ -115,8 +129,8 @@ class KeyMatcher:
     """Decides for each key whether it is irrelevant. Build with ``KeyMatcher.default()`` or
     ``KeyMatcher.from_config(cfg.relevance)``."""
 
-    irrelevant: _Patterns = field(default_factory=_Patterns)
-    keep: _Patterns = field(default_factory=_Patterns)
+    irrelevant: KeyPatterns = field(default_factory=KeyPatterns)
+    keep: KeyPatterns = field(default_factory=KeyPatterns)
     # key -> is_irrelevant: the sampler asks about the same few thousand keys millions of times
     _memo: dict = field(default_factory=dict, init=False, repr=False, compare=False, hash=False)
 
@@ -125,7 +139,7 @@ class KeyMatcher:
         pats = list(patterns)
         keep = [p[1:] for p in pats if p.startswith("!")]
         drop = [p for p in pats if not p.startswith("!")]
-        return cls(_Patterns.build(drop), _Patterns.build(keep))
+        return cls(KeyPatterns.build(drop), KeyPatterns.build(keep))
 
     @classmethod
     @lru_cache(maxsize=1)
@@ -136,11 +150,6 @@ class KeyMatcher:
     def from_config(cls, cfg) -> "KeyMatcher":
         """``cfg`` is a RelevanceConfig (see :func:`relevance_patterns`)."""
         return cls.from_patterns(relevance_patterns(cfg))
-
-    @classmethod
-    def of_run(cls, cfg) -> "KeyMatcher":
-        """The matcher of a RunConfig (see :func:`run_relevance_patterns`)."""
-        return cls.from_patterns(run_relevance_patterns(cfg))
 
     def is_irrelevant(self, key: str) -> bool:
         known = self._memo.get(key)

@@ -5,10 +5,10 @@ the model card read and write there.
 
     prepare_config.yaml   the config ``tagbert prepare`` ran with
     relevance.txt         the irrelevant-key patterns the run was prepared with (``!`` = kept)
-    tagsets.parquet       the corpus (tagbert.corpus)
-    tokenizer/            the WordPiece tokenizer (tagbert.tokenizer)
+    tagsets.parquet       the corpus (tagbert.data.corpus)
+    tokenizer/            the WordPiece tokenizer (tagbert.data.tokenizer)
     pairs/                the train/validation pair shards (train-00000.parquet, ...), groups.parquet
-                          and meta.json (tagbert.pairs)
+                          and meta.json (tagbert.data.pairs)
     pretrain_config.yaml  the config training ran with
     train_log.jsonl       trainer.state.log_history: every logged training and validation metric
     loss.png              both loss curves against ln(batch)
@@ -28,6 +28,8 @@ from pathlib import Path
 from .errors import InputError
 
 RELEVANCE_FILE = "relevance.txt"
+NO_GROUP = -1
+"""The pair files' group id of a negative that belongs to no real group (the loss never masks it)."""
 
 
 def shard_name(split: str, index: int) -> str:
@@ -89,26 +91,29 @@ class RunFolder:
         return [getattr(self, f) for f in self.__dataclass_fields__]
 
     # -- what prepare records, what training and evaluation need ---------------------------------
-    def record_relevance(self, cfg) -> None:
-        """Write the effective key patterns of RunConfig ``cfg`` (the list file, ``extra`` and
-        ``keep`` as ``!`` exceptions, the invented import namespaces of ``data.coined_imports``),
+    def record_relevance(self, patterns: list[str]) -> None:
+        """Write the run's effective key patterns (those of its relevance config, with the invented
+        import namespaces of ``data.coined_imports``: ``tagbert.synth.coined.run_relevance_patterns``),
         so the run keeps its meaning of "relevant"."""
         from .io import write_text
-        from .relevance import run_relevance_patterns
 
         header = "# irrelevant-key patterns this run was prepared with (tagbert prepare); '!' = always relevant\n"
-        write_text(self.relevance, header + "".join(p + "\n" for p in run_relevance_patterns(cfg)))
+        write_text(self.relevance, header + "".join(p + "\n" for p in patterns))
 
     def matcher(self):
         """The relevance definition the run was prepared with: its ``relevance.txt``; for a run
         prepared before that file existed, its ``prepare_config.yaml``; else the bundled list."""
         from .config import load_config
-        from .relevance import KeyMatcher, read_pattern_file
+        from .relevance import KeyMatcher, read_pattern_file, relevance_patterns
 
         if self.relevance.is_file():
             return KeyMatcher.from_patterns(read_pattern_file(self.relevance))
         if self.prepare_config.is_file():
-            return KeyMatcher.of_run(load_config(self.prepare_config))
+            cfg = load_config(self.prepare_config)
+            if cfg.data.coined_imports:  # relevance.txt is older than coined imports: not a prepared run
+                raise InputError(f"{self.relevance} is missing, and {self.prepare_config} invents import "
+                                 f"databases (data.coined_imports); run 'tagbert prepare' again")
+            return KeyMatcher.from_patterns(relevance_patterns(cfg.relevance))
         return KeyMatcher.default()
 
     def require_prepared(self) -> None:

@@ -211,7 +211,7 @@ def serialize(tags: TagsLike, *, sort: bool = False, rng: random.Random | None =
 def serialize_sdtagnet(tags: TagsLike) -> str:
     """The tagset as SDTagNet's HD-map pipeline writes an element's tags: ``key: value, `` per
     tag, in the given order, the last one included (``""`` for no tags). tagbert tokenizers read
-    it as the same tokens as :func:`serialize` (``tagbert.tokenizer.SDTAGNET_STEPS``)."""
+    it as the same tokens as :func:`serialize` (``tagbert.data.tokenizer.SDTAGNET_STEPS``)."""
     if isinstance(tags, str) and not tags:
         return ""
     return "".join(f"{k}: {v}, " for k, v in Tagset.coerce(tags).pairs)
@@ -222,7 +222,7 @@ def serialize_each(tagsets: Iterable[TagsLike]) -> list[str]:
     return [serialize(t) for t in tagsets]
 
 
-def _split_unescaped(text: str, sep: str, maxsplit: int = -1) -> list[str]:
+def split_unescaped(text: str, sep: str, maxsplit: int = -1) -> list[str]:
     """Split on ``sep`` where it is not preceded by an escaping backslash; escapes are kept."""
     parts, cur, i, n = [], [], 0, len(text)
     while i < n:
@@ -260,14 +260,14 @@ def parse(text: str) -> Tagset:
     if not text.strip():
         raise TagParseError("empty tagset string")
     _refuse_surrogates("tagset", text)
-    parts = _split_unescaped(text, ";")
+    parts = split_unescaped(text, ";")
     if len(parts) > 1 and not parts[-1].strip():
         parts = parts[:-1]  # a trailing ';'
     raw: list[list[str]] = []  # [escaped key, escaped value]
     for idx, part in enumerate(parts):
         if not part.strip():
             raise TagParseError(f"empty tag at position {idx + 1} (two ';' in a row?) in {text!r}")
-        kv = _split_unescaped(part, "=", maxsplit=1)
+        kv = split_unescaped(part, "=", maxsplit=1)
         if len(kv) == 2:
             raw.append([kv[0], kv[1]])
         elif not raw:

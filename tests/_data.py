@@ -9,7 +9,7 @@ _CACHE: dict[str, Path] = {}
 def bundled_tagsets(tmp_path_factory) -> Path:
     """tagsets.parquet of both bundled extracts, extracted once per test session."""
     if "tagsets" not in _CACHE:
-        from tagbert.extract import extract
+        from tagbert.data.extract import extract
 
         out = tmp_path_factory.mktemp("bundled") / "tagsets.parquet"
         extract(["bundled"], out, progress=False)
@@ -22,7 +22,7 @@ def bundled_pairs(tmp_path_factory) -> Path:
     built once per session (test_pairs.py reads it; test_scale.py checks its golden digests)."""
     if "pairs" not in _CACHE:
         from tagbert.config import PairsConfig
-        from tagbert.pairs import build_pairs
+        from tagbert.data.pairs import build_pairs
 
         out = tmp_path_factory.mktemp("bundled-pairs") / "pairs"
         build_pairs(bundled_tagsets(tmp_path_factory), out, PairsConfig(pairs_per_group=4, hard_negatives=True))
@@ -36,7 +36,7 @@ def small_run(folder: Path, tagsets_path: Path, every: int, **pairs) -> Path:
     import pyarrow.parquet as pq
 
     from tagbert.config import PairsConfig
-    from tagbert.pairs import build_pairs
+    from tagbert.data.pairs import build_pairs
 
     table = pq.read_table(tagsets_path)
     small = table.take(list(range(0, table.num_rows, every)))

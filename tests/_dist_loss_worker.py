@@ -36,7 +36,7 @@ def main(model_dir: str, batch_json: str, out_dir: str) -> None:
     import torch.distributed as dist
     from torch.nn.parallel import DistributedDataParallel
 
-    from tagbert.loss import CachedGroupMaskedMNRL, GroupMaskedMNRL
+    from tagbert.training.loss import CachedGroupMaskedMNRL, GroupMaskedMNRL
 
     dist.init_process_group("gloo")
     rank, world_size = dist.get_rank(), dist.get_world_size()

@@ -31,13 +31,13 @@ def _tagbert_cache(tmp_path_factory):
 
 @pytest.fixture(scope="session")
 def helsinki_pbf() -> Path:
-    """tagbert/data/osm/helsinki.osm.pbf (© OpenStreetMap contributors, ODbL 1.0); read-only."""
+    """tagbert/resources/osm/helsinki.osm.pbf (© OpenStreetMap contributors, ODbL 1.0); read-only."""
     return _bundled("helsinki.osm.pbf")
 
 
 @pytest.fixture(scope="session")
 def southeast_finland_pbf() -> Path:
-    """tagbert/data/osm/southeast-finland.osm.pbf (© OpenStreetMap contributors, ODbL 1.0); read-only."""
+    """tagbert/resources/osm/southeast-finland.osm.pbf (© OpenStreetMap contributors, ODbL 1.0); read-only."""
     return _bundled("southeast-finland.osm.pbf")
 
 
@@ -46,8 +46,8 @@ def untrained_model(tmp_path_factory) -> Path:
     """A randomly initialised tagbert model folder (small tokenizer, 1 layer): enough to test
     loading, embedding and the CLI without training."""
     from tagbert.config import ModelConfig, TokenizerConfig
-    from tagbert.model import build_model
-    from tagbert.tokenizer import train_tokenizer
+    from tagbert.inference.model import build_model
+    from tagbert.data.tokenizer import train_tokenizer
 
     from ._data import bundled_tagsets
 

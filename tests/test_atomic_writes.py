@@ -112,7 +112,7 @@ def patch_write_text(monkeypatch, crash: Crash, name: str) -> None:
 @pytest.fixture(scope="module")
 def small_tagsets(tmp_path_factory, bundled_tagsets_path):
     """Two small tagsets files (different rows) from the bundled extract."""
-    from tagbert.extract import read_tagsets, write_tagsets
+    from tagbert.data.tagsets import read_tagsets, write_tagsets
 
     d = tmp_path_factory.mktemp("small")
     table = read_tagsets(bundled_tagsets_path)
@@ -123,7 +123,7 @@ def small_tagsets(tmp_path_factory, bundled_tagsets_path):
 
 @pytest.fixture(scope="module")
 def encoder(untrained_model):
-    from tagbert.encoder import TagEncoder
+    from tagbert.inference.encoder import TagEncoder
 
     return TagEncoder.from_pretrained(untrained_model)
 
@@ -132,7 +132,7 @@ def encoder(untrained_model):
 def training_inputs(tmp_path_factory, small_tagsets, untrained_model):
     """What ``training._write_outputs`` reads: pairs with hard negatives, the tokenizer report."""
     from tagbert.config import PairsConfig
-    from tagbert.pairs import build_pairs
+    from tagbert.data.pairs import build_pairs
 
     d = tmp_path_factory.mktemp("traininputs")
     build_pairs(small_tagsets[0], d / "pairs", PairsConfig(pairs_per_group=1, hard_negatives=True, val_fraction=0.3))
@@ -160,7 +160,7 @@ class Tagsets(Writer):
     name, dest, missing = "extract.write_tagsets", "tagsets.parquet", "no such file"
 
     def write(self, dest, version):
-        from tagbert.extract import read_tagsets, write_tagsets
+        from tagbert.data.tagsets import read_tagsets, write_tagsets
 
         write_tagsets(read_tagsets(self.ctx["small_tagsets"][version]), dest)
 
@@ -168,7 +168,7 @@ class Tagsets(Writer):
         patch_write_table(mp, Crash(exc))
 
     def read(self, dest):
-        from tagbert.extract import read_tagsets
+        from tagbert.data.tagsets import read_tagsets
 
         return read_tagsets(dest).to_pydict()
 
@@ -179,7 +179,7 @@ class Pairs(Writer):
 
     def write(self, dest, version):
         from tagbert.config import PairsConfig
-        from tagbert.pairs import build_pairs
+        from tagbert.data.pairs import build_pairs
 
         build_pairs(self.ctx["small_tagsets"][version], dest, PairsConfig(pairs_per_group=1, seed=version))
 
@@ -187,7 +187,7 @@ class Pairs(Writer):
         patch_shard_close(mp, Crash(exc, at=self.at))
 
     def read(self, dest):
-        from tagbert.pairs import load_pairs
+        from tagbert.data.pairs import load_pairs
 
         return load_pairs(dest, "train")["anchor"]
 
@@ -203,7 +203,7 @@ class Store(Writer):
     name, dest, missing = "store.write_store", "store.parquet", "embedding store not found"
 
     def write(self, dest, version):
-        from tagbert.store import write_store
+        from tagbert.inference.store import write_store
         from tagbert.tags import parse
 
         tagsets = [parse(t) for t in ("highway=primary", "amenity=cafe", "shop=bakery;name=A")]
@@ -213,7 +213,7 @@ class Store(Writer):
         patch_write_table(mp, Crash(exc))
 
     def read(self, dest):
-        from tagbert.store import EmbeddingStore
+        from tagbert.inference.store import EmbeddingStore
 
         return EmbeddingStore(dest).vectors.tolist()
 
@@ -236,8 +236,8 @@ class TrainedModel(Writer):
         return cfg, run
 
     def write(self, dest, version):
-        from tagbert import training
-        from tagbert.model import load_model
+        from tagbert.training import trainer as training
+        from tagbert.inference.model import load_model
 
         cfg, paths = self._paths(dest)
         model = load_model(self.ctx["untrained_model"])
@@ -250,7 +250,7 @@ class TrainedModel(Writer):
         training._write_outputs(model, trainer, cfg, paths, 1.0, {"eval_loss": 2.7}, 1)
 
     def crash(self, mp, exc):
-        from tagbert import training
+        from tagbert.training import trainer as training
 
         real = training.write_model_card
 
@@ -261,7 +261,7 @@ class TrainedModel(Writer):
         mp.setattr(training, "write_model_card", write_model_card)
 
     def read(self, dest):
-        from tagbert.model import load_model
+        from tagbert.inference.model import load_model
 
         m = load_model(dest)
         return m.encode(["highway=primary;lanes=2"], convert_to_numpy=True).round(5).tolist()
@@ -296,7 +296,7 @@ class EncoderSave(Writer):
         mp.setattr(SentenceTransformer, "save", save)
 
     def read(self, dest):
-        from tagbert.encoder import TagEncoder
+        from tagbert.inference.encoder import TagEncoder
 
         return TagEncoder.from_pretrained(dest)(["highway=primary"]).numpy().round(5).tolist()
 
@@ -308,7 +308,7 @@ class Tokenizer(Writer):
 
     def write(self, dest, version):
         from tagbert.config import TokenizerConfig
-        from tagbert.tokenizer import train_tokenizer
+        from tagbert.data.tokenizer import train_tokenizer
 
         train_tokenizer(self.ctx["small_tagsets"][version], dest, TokenizerConfig(vocab_size=120))
 
@@ -316,7 +316,7 @@ class Tokenizer(Writer):
         patch_write_text(mp, Crash(exc), "tagbert_tokenizer.json")
 
     def read(self, dest):
-        from tagbert.tokenizer import load_tokenizer
+        from tagbert.data.tokenizer import load_tokenizer
 
         return sorted(load_tokenizer(dest).get_vocab().items())
 
@@ -326,7 +326,7 @@ class Npy(Writer):
     missing = None  # no tagbert reader: compared as bytes
 
     def write(self, dest, version):
-        from tagbert.embedding import write_embeddings
+        from tagbert.inference.embedding import write_embeddings
 
         write_embeddings(np.full((2, 4), float(version), np.float32), ["a=1", "b=2"], "npy", str(dest))
 
@@ -351,7 +351,7 @@ class Onnx(Writer):
         if version == 0:  # the old output: any complete file will do
             dest.write_bytes(b"old complete onnx graph")
             return
-        from tagbert.export import export_onnx
+        from tagbert.inference.export import export_onnx
 
         export_onnx(self.ctx["untrained_model"], dest)
 
@@ -534,7 +534,7 @@ def run_child(code: str, cwd: Path) -> int:
 def test_sigkill_mid_file_write(tmp_path, small_tagsets):
     """Killed while pyarrow writes the extract: the old file is intact and read as before, the
     hidden temporary file is never read, and the next write removes it."""
-    from tagbert.extract import read_tagsets, write_tagsets
+    from tagbert.data.tagsets import read_tagsets, write_tagsets
 
     dest = tmp_path / "tagsets.parquet"
     write_tagsets(read_tagsets(small_tagsets[0]), dest)
@@ -542,7 +542,7 @@ def test_sigkill_mid_file_write(tmp_path, small_tagsets):
     pid = run_child(f"""
 import os, signal
 import pyarrow.parquet as pq
-from tagbert.extract import read_tagsets, write_tagsets
+from tagbert.data.tagsets import read_tagsets, write_tagsets
 real = pq.write_table
 def write_table(table, where, *a, **k):
     real(table, where, *a, **k)
@@ -564,14 +564,14 @@ def test_sigkill_between_the_two_folder_renames(tmp_path, small_tagsets):
     """The worst moment where no atomic exchange exists: the old folder moved aside, the new one
     not yet in. The destination is then absent ("nothing": the reader says so cleanly), both
     hidden folders are ignored, and the next write of the destination removes them."""
-    from tagbert.pairs import build_pairs, load_pairs
+    from tagbert.data.pairs import build_pairs, load_pairs
 
     dest = tmp_path / "pairs"
     build_pairs(small_tagsets[0], dest)
     pid = run_child(f"""
 import os, signal
 import tagbert.io as tio
-from tagbert.pairs import build_pairs
+from tagbert.data.pairs import build_pairs
 tio._exchange = lambda a, b: False
 real, calls = os.replace, []
 def replace(src, dst):
@@ -635,7 +635,7 @@ def test_readers_ignore_hidden_leftovers(tmp_path, untrained_model):
     what a reader opens: readers take the exact path, and the hidden names are not it."""
     import shutil
 
-    from tagbert.model import load_model
+    from tagbert.inference.model import load_model
 
     run = tmp_path / "run"
     shutil.copytree(untrained_model, run / "model")
@@ -644,7 +644,7 @@ def test_readers_ignore_hidden_leftovers(tmp_path, untrained_model):
     (junk / "pytorch_model.bin").write_bytes(b"garbage")
     (run / ".tagsets.parquet.1.abcdefgh.tmp").write_bytes(b"PAR1 half")
     assert load_model(run / "model") is not None
-    from tagbert.extract import read_tagsets
+    from tagbert.data.tagsets import read_tagsets
 
     with pytest.raises(InputError, match="no such file"):
         read_tagsets(run / "tagsets.parquet")

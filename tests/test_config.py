@@ -12,7 +12,7 @@ CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 
 @pytest.mark.parametrize("cls, kwargs, message", [
     (TokenizerConfig, {"whole_tags": "some"}, "tokenizer.whole_tags: must be one of 'none', 'numbers', 'all'"),
-    (PairsConfig, {"numeric_neighbours": 1.5}, r"pairs.numeric_neighbours: must be in \[0, 1\], got 1.5"),
+    (PairsConfig, {"numeric_neighbors": 1.5}, r"pairs.numeric_neighbors: must be in \[0, 1\], got 1.5"),
     (PairsConfig, {"shard_rows": 0}, "pairs.shard_rows: must be at least 1, got 0"),
     (PairsConfig, {"max_names": 0}, "pairs.max_names: must be at least 1, got 0"),
     (TokenizerConfig, {"max_texts": 0}, "tokenizer.max_texts: must be at least 1, got 0"),
@@ -40,7 +40,7 @@ def test_every_shipped_config_passes_its_checks(config):
 
 
 def test_generator_options_reach_the_generator():
-    from tagbert.corpus import irrelevant_generator
+    from tagbert.data.corpus import irrelevant_generator
 
     cfg = load_config(CONFIGS / "base.yaml", ["data.family_weights.notes=5", "data.long_notes=0.5",
                                               "data.brand_with_name=true"])
@@ -55,3 +55,29 @@ def test_generator_options_reach_the_generator():
                                (["data.long_notes=2"], r"data.long_notes: must be in \[0, 1\]")):
         with pytest.raises(ConfigError, match=message):
             load_config(CONFIGS / "base.yaml", overrides)
+
+
+def test_a_renamed_key_means_the_new_field_once_it_exists(tmp_path, monkeypatch):
+    """``loader.RENAMED``: a config file or override that gives a field's old name sets the new
+    field; while the new field does not exist the table changes nothing."""
+    from tagbert.config import loader
+
+    old_name = tmp_path / "old.yaml"
+    old_name.write_text("pairs:\n  old_seed: 7\n")
+    with pytest.raises(ConfigError, match="unknown config key in pairs: old_seed"):
+        load_config(old_name)
+    monkeypatch.setattr(loader, "RENAMED", {"pairs.old_seed": "pairs.seed", "pairs.gone": "pairs.not_a_field"})
+    assert load_config(old_name).pairs.seed == 7
+    assert load_config(None, ["pairs.old_seed=8"]).pairs.seed == 8
+    assert load_config(old_name, ["pairs.seed=9"]).pairs.seed == 9
+    with pytest.raises(ConfigError, match="unknown config key in pairs: gone"):  # no new field: no rename
+        load_config(None, ["pairs.gone=1"])
+    both = tmp_path / "both.yaml"
+    both.write_text("pairs:\n  old_seed: 7\n  seed: 8\n")
+    with pytest.raises(ConfigError, match="pairs.old_seed and pairs.seed: the same setting"):
+        load_config(both)
+    # the shipped table: the British spelling of earlier releases' configs (tagbert-base's own)
+    monkeypatch.undo()
+    assert load_config(None, ["pairs.numeric_neighbours=0.5"]).pairs.numeric_neighbors == 0.5
+    shipped = load_config(CONFIGS.parent / "tagbert/models/tagbert-base/pretrain_config.yaml")
+    assert shipped.pairs.numeric_neighbors == 0.6

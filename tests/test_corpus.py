@@ -3,9 +3,10 @@ import pyarrow.parquet as pq
 import pytest
 
 from tagbert.config import DataConfig
-from tagbert.corpus import SYNTHETIC, read_sources, write_corpus
+from tagbert.data.corpus import SYNTHETIC, read_sources, write_corpus
 from tagbert.errors import InputError
-from tagbert.extract import extract_tagsets, iter_tagsets, read_tagsets
+from tagbert.data.extract import extract_tagsets
+from tagbert.data.tagsets import iter_tagsets, read_tagsets
 from tagbert.io import expand_inputs
 from tagbert.relevance import KeyMatcher
 
@@ -51,20 +52,21 @@ def test_synthetic_rows_are_new_unique_and_partly_carry_irrelevant_tags(corpus):
 
 
 def test_same_config_same_bytes_and_held_out_presets_are_excluded(corpus, tmp_path, monkeypatch):
-    import tagbert.synthetic as synthetic
+    import tagbert.synth.preset_sampler as sampler_module
+    import tagbert.synth.presets as synthetic
 
     path, cfg, _ = corpus
     again = tmp_path / "again.parquet"
     write_corpus(cfg, again)
     assert again.read_bytes() == path.read_bytes()
     excluded = []
-    real_init = synthetic.PresetSampler.__init__
+    real_init = sampler_module.PresetSampler.__init__
 
     def spy(self, presets, *, exclude=frozenset(), **kw):
         excluded.append(set(exclude))
         real_init(self, presets, exclude=exclude, **kw)
 
-    monkeypatch.setattr(synthetic.PresetSampler, "__init__", spy)
+    monkeypatch.setattr(sampler_module.PresetSampler, "__init__", spy)
     write_corpus(cfg, tmp_path / "spied.parquet")
     presets = synthetic.load_presets()
     assert excluded == [synthetic.heldout_presets(presets, cfg.heldout_presets, cfg.seed)]
@@ -72,7 +74,7 @@ def test_same_config_same_bytes_and_held_out_presets_are_excluded(corpus, tmp_pa
 
 
 def test_plain_extract_reads_as_one_real_source(tmp_path, helsinki_pbf):
-    from tagbert.extract import extract
+    from tagbert.data.extract import extract
 
     out = tmp_path / "t.parquet"
     extract([helsinki_pbf], out, progress=False)

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from tagbert.cli import main
-from tagbert.embedding import Embedder
+from tagbert.inference.embedding import Embedder
 
 
 def run(capsys, *argv):

@@ -10,12 +10,12 @@ import pytest
 from tagbert.cli import main
 from tagbert.evaluation.data import RunData
 from tagbert.evaluation.linear_probes import linear_probe_scores
-from tagbert.evaluation.neighbours import neighbor_scores
+from tagbert.evaluation.neighbors import neighbor_scores
 from tagbert.evaluation.retrieval import build_retrieval, retrieval_scores
 from tagbert.evaluation.sensitivity import build_edits, sensitivity_scores
 from tagbert.evaluation.edits import IRRELEVANT_EDITS, MEANINGFUL_EDITS
 from tagbert.evaluation.metrics import knn, neighbor_shares, primary_feature, retrieval_metrics
-from tagbert.evaluation.models import BagOfTags, CachedEmbed
+from tagbert.inference.specs import BagOfTags, CachedEmbed
 from tagbert.relevance import KeyMatcher
 from tagbert.tags import Tagset, parse
 
@@ -88,7 +88,7 @@ def test_retrieval_suite_perfect_and_constant():
     assert const["mrr@3"] == 0.0 and const["recall@1"] == 0.0 and const["recall@3"] == 0.0
 
 
-# -- neighbours -----------------------------------------------------------------------------------
+# -- neighbors -----------------------------------------------------------------------------------
 def test_neighbor_shares_hand_computed():
     labels = ["a", "a", "b", None]
     nb = np.array([[1, 2], [0, 3], [0, 1], [0, 1]])
@@ -107,7 +107,7 @@ def test_knn_and_neighbor_suite_perfect_and_constant():
     s = neighbor_scores(OneHotGroup(), tagsets, k=1, matcher=M)
     # groups: {0,1,2} primary, {3,4} cafe, {5} bar alone -> 5 of 6 queries find their group
     assert s["same_group@1"] == pytest.approx(5 / 6) and s["max_possible_same_group"] == pytest.approx(5 / 6)
-    assert s["same_primary_key@1"] >= 5 / 6   # amenity=bar's neighbour is a tie among all others
+    assert s["same_primary_key@1"] >= 5 / 6   # amenity=bar's neighbor is a tie among all others
     distinct = [parse(f"amenity=v{i}") for i in range(5)]
     c = neighbor_scores(constant, distinct, k=2, matcher=M)
     assert c["same_group@2"] == 0.0 and c["same_primary_feature@2"] == 0.0 and c["same_primary_key@2"] == 1.0
@@ -180,7 +180,7 @@ def test_bag_of_tags():
 
 
 def test_random_tagbert_has_new_weights(untrained_model):
-    from tagbert.evaluation.models import resolve_models
+    from tagbert.inference.specs import resolve_models
 
     # seed 1: the fixture itself is build_model(seed=0), the same draw as random-tagbert with seed 0
     trained, rnd = resolve_models([str(untrained_model), "random-tagbert"], seed=1)
@@ -240,7 +240,7 @@ def test_cli_eval_writes_report(tiny_run, untrained_model, tmp_path, capsys):
 
 
 def test_cli_eval_tables_follow_k(tiny_run, tmp_path):
-    """--k sets the cut-off of the retrieval rows and the neighbour shares (it used to fail on
+    """--k sets the cut-off of the retrieval rows and the neighbor shares (it used to fail on
     the retrieval table's fixed @10 keys), and the report keeps its section order whatever
     order --suites gives."""
     out = tmp_path / "eval"
@@ -248,10 +248,10 @@ def test_cli_eval_tables_follow_k(tiny_run, tmp_path):
                  "--suites", "neighbors,retrieval", "-q"]) == 0
     metrics = json.loads((out / "metrics.json").read_text())
     assert list(metrics["results"]["bag-of-tags"]) == ["neighbors", "retrieval"]
-    assert list(metrics["tables"]) == ["retrieval (held-out groups)", "nearest neighbours"]
+    assert list(metrics["tables"]) == ["retrieval (held-out groups)", "nearest neighbors"]
     assert list(metrics["tables"]["retrieval (held-out groups)"]["rows"]) == ["mrr@5", "ndcg@5", "recall@1", "recall@5"]
     report = (out / "report.md").read_text()
-    assert "| same_group@5 |" in report and "share of the 5 nearest neighbours" in report
+    assert "| same_group@5 |" in report and "share of the 5 nearest neighbors" in report
 
 
 def test_cli_neighbors_prints_k_lines(tiny_run, untrained_model, capsys):

@@ -10,8 +10,8 @@ def test_onnx_export_matches_pytorch_with_dynamic_axes(untrained_model, tmp_path
     pytest.importorskip("onnxruntime", reason="the onnx extra is part of ./scripts/test.sh")
     import onnxruntime as ort
 
-    from tagbert.embedding import Embedder
-    from tagbert.encoder import TagEncoder
+    from tagbert.inference.embedding import Embedder
+    from tagbert.inference.encoder import TagEncoder
 
     out = tmp_path / "m.onnx"
     assert main(["export", str(untrained_model), "--onnx", "-o", str(out)]) == 0

@@ -1,4 +1,4 @@
-"""tagbert.extract: OSM files -> unique tagsets Parquet (counts, format, merge, bad input, CLI)."""
+"""tagbert.data.extract: OSM files -> unique tagsets Parquet (counts, format, merge, bad input, CLI)."""
 from __future__ import annotations
 
 import json
@@ -15,12 +15,12 @@ import pytest
 from osmium.osm import mutable
 
 import tagbert
-from tagbert import extract as ex
-from tagbert import extract_duckdb as ex_duckdb
+from tagbert.data import extract as ex
+from tagbert.data import extract_duckdb as ex_duckdb
 from tagbert.cli import main
 from tagbert.errors import InputError
-from tagbert.extract import (SCHEMA, extract, extract_tagsets, iter_tagsets, merge_tagsets, read_tagsets,
-                             write_tagsets)
+from tagbert.data.extract import extract, extract_tagsets
+from tagbert.data.tagsets import SCHEMA, iter_tagsets, merge_tagsets, read_tagsets, write_tagsets
 from tagbert.tags import Tagset
 
 # Counts of the bundled extracts, checked against `osmium fileinfo` of `osmium tags-filter nwr/*`

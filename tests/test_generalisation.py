@@ -5,7 +5,7 @@ import pytest
 
 from tagbert.cli import main
 from tagbert.config import load_config
-from tagbert.prepare import prepare
+from tagbert.data.prepare import prepare
 
 
 @pytest.fixture(scope="module")
@@ -83,7 +83,7 @@ def test_held_out_extract_has_only_unseen_groups(world_run):
 def test_evaluation_uses_the_runs_own_relevance(world_run):
     """A run prepared with relevance.extra=[surface] is evaluated with surface irrelevant."""
     from tagbert.evaluation.data import load_run, run_matcher
-    from tagbert.pairs import SPLITS  # noqa: F401  (the split names the held-out members come from)
+    from tagbert.data.grouping import SPLITS  # noqa: F401  (the split names the held-out members come from)
 
     matcher = run_matcher(world_run)
     assert matcher.is_irrelevant("surface") and matcher.is_relevant("highway")
@@ -112,7 +112,7 @@ def test_tagbert_pairs_with_the_run_config_builds_the_same_pairs_as_prepare(worl
 def test_the_relevant_tags_baseline_counts_by_the_runs_relevance(world_run):
     """bag-of-relevant-tags of a run prepared with relevance.extra=[surface] ignores surface."""
     from tagbert.evaluation.data import load_run, run_matcher
-    from tagbert.evaluation.models import resolve_models
+    from tagbert.inference.specs import resolve_models
 
     m = run_matcher(world_run)
     data = load_run(world_run, m)

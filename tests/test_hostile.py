@@ -6,7 +6,7 @@ command did not write is lost.
 * every command that writes a folder follows one rule (``tagbert.io.check_replaceable``);
 * DuckDB's errors (corrupt input, bad ``--memory-limit``, unusable ``--temp-dir``) are one line;
 * tagset rows are checked at every reader (unequal lists, nulls);
-* the neighbour index checks its own files, and a damaged cache entry is rebuilt;
+* the neighbor index checks its own files, and a damaged cache entry is rebuilt;
 * lone surrogates are refused by the parser, JSON queries work in ``neighbors``;
 * training stops on a non-finite loss and keeps the last good checkpoint; a full disk is one line.
 """
@@ -206,7 +206,7 @@ def test_merge_of_corrupt_pages(corrupt_pages, tmp_path, capfd):
 
 
 def test_duckdb_scratch_folder_removed_and_stale_ones_cleaned(tmp_path):
-    from tagbert import extract_duckdb as ddb
+    from tagbert.data import extract_duckdb as ddb
 
     stale = tmp_path / "tagbert-duckdb-999999999-abcdefgh"  # a killed run's (no such pid)
     stale.mkdir()
@@ -222,7 +222,7 @@ def test_duckdb_scratch_folder_removed_and_stale_ones_cleaned(tmp_path):
 def test_sigterm_removes_the_scratch_folder(small, tmp_path, monkeypatch):
     import signal
 
-    from tagbert import extract_duckdb as ddb
+    from tagbert.data import extract_duckdb as ddb
 
     real, spill = ddb.session, tmp_path / "spill"
     spill.mkdir()
@@ -241,7 +241,7 @@ def test_sigterm_removes_the_scratch_folder(small, tmp_path, monkeypatch):
 
 
 def test_out_of_memory_names_only_the_options_there_are():
-    from tagbert import extract_duckdb as ddb
+    from tagbert.data import extract_duckdb as ddb
     from tagbert.errors import ResourceError
 
     for threads_option in (True, False):
@@ -279,10 +279,10 @@ def test_bad_tagset_rows(reader, bad, tmp_path, capfd):
     assert [p.name for p in tmp_path.iterdir()] == ["bad.parquet"]
 
 
-# -- 4. the neighbour index checks itself -----------------------------------------------------------
+# -- 4. the neighbor index checks itself -----------------------------------------------------------
 @pytest.fixture(scope="module")
 def index_folder(tmp_path_factory, small) -> Path:
-    from tagbert.neighbors import build_index
+    from tagbert.inference.index import build_index
 
     return build_index(small, "bag-of-tags", tmp_path_factory.mktemp("index") / "idx").folder
 
@@ -334,7 +334,7 @@ def test_damaged_index_folder_is_one_line(kind, index_folder, tmp_path, capfd):
 
 @pytest.mark.parametrize("kind", ["truncated-faiss", "random-faiss", "bad-meta", "short-texts"])
 def test_damaged_cache_entry_is_rebuilt(kind, small, tmp_path, monkeypatch, capfd):
-    from tagbert.neighbors import open_index
+    from tagbert.inference.index import open_index
 
     monkeypatch.setenv("TAGBERT_CACHE", str(tmp_path / "cache"))
     good, built = open_index(small, "bag-of-tags")
@@ -352,7 +352,7 @@ def test_damaged_cache_entry_is_rebuilt(kind, small, tmp_path, monkeypatch, capf
 def test_index_meta_and_fingerprint(index_folder, small, tmp_path, monkeypatch):
     """The corpus path is stored resolved (a later call from another folder sees the same file),
     and a corpus fingerprint follows the bytes, not the name."""
-    from tagbert.neighbors import build_index, corpus_fingerprint
+    from tagbert.inference.index import build_index, corpus_fingerprint
 
     meta = json.loads((index_folder / "meta.json").read_text())
     assert meta["corpus"] == str(small.resolve())
@@ -391,7 +391,7 @@ def test_neighbors_takes_json(small, capsys):
 
 # -- 6. training faults and full disks ----------------------------------------------------------------
 def _checkpoint(folder: Path, step: int, complete: bool = True) -> Path:
-    from tagbert.training import CHECKPOINT_FILES
+    from tagbert.training.checkpoints import CHECKPOINT_FILES
 
     d = folder / f"checkpoint-{step}"
     d.mkdir(parents=True)
@@ -409,7 +409,7 @@ class _State:
 def test_non_finite_loss_stops_and_keeps_the_last_good_checkpoint(tmp_path):
     import torch
 
-    from tagbert.training import TrainingError, finite_loss_callback
+    from tagbert.training.callbacks import TrainingError, finite_loss_callback
 
     ckpts = tmp_path / "checkpoints"
     good = _checkpoint(ckpts, 20)
@@ -430,12 +430,12 @@ def test_non_finite_loss_stops_and_keeps_the_last_good_checkpoint(tmp_path):
 
 
 def test_full_disk_while_saving_a_checkpoint(tmp_path):
-    from tagbert.training import _disk_full_is_one_line
+    from tagbert.training.callbacks import disk_full_is_one_line
 
     ckpts = tmp_path / "checkpoints"
     good = _checkpoint(ckpts, 10)
     with pytest.raises(OutputError, match=f"no space left on device while saving a checkpoint; .*{good}"):
-        with _disk_full_is_one_line(ckpts, checkpoint=True):
+        with disk_full_is_one_line(ckpts, checkpoint=True):
             _checkpoint(ckpts, 20, complete=False)
             raise RuntimeError("[enforce fail at inline_container.cc:603] . PytorchStreamWriter failed "
                                "writing file data/0: file write failed")

@@ -1,4 +1,4 @@
-"""The irrelevant-tag generator (tagbert/irrelevant_tags.py): coverage of the whole key list,
+"""The irrelevant-tag generator (tagbert/synth/irrelevant.py): coverage of the whole key list,
 validity of every tag, determinism, held-out families, name diversity and bundle formats."""
 from __future__ import annotations
 
@@ -15,8 +15,8 @@ import pytest
 
 from tagbert.config import load_config
 from tagbert.errors import ConfigError
-from tagbert.irrelevant_tags import FAMILIES, GENERALISATION_HOLDOUT, IrrelevantTagGenerator
-from tagbert.relevance import KeyMatcher, _Patterns, read_pattern_file
+from tagbert.synth.irrelevant import FAMILIES, GENERALISATION_HOLDOUT, IrrelevantTagGenerator
+from tagbert.relevance import KeyMatcher, KeyPatterns, read_pattern_file
 from tagbert.tags import Tagset, parse, serialize
 
 BASES = [None, {"highway": "residential"}, {"highway": "primary", "bridge": "yes"}, {"amenity": "fast_food"},
@@ -66,17 +66,17 @@ def test_families_partition_the_default_list():
 def test_every_pattern_gets_generated_keys(bundles):
     """Nothing on the list is left without examples: each pattern matches some generated key."""
     keys = {k for family in bundles.values() for bundle in family for k, _ in bundle}
-    missing = [p for p in default_patterns() if not any(map(_Patterns.build([p]).match, keys))]
+    missing = [p for p in default_patterns() if not any(map(KeyPatterns.build([p]).match, keys))]
     assert not missing
 
 
 def test_every_family_writes_its_own_patterns(bundles):
     """A bundle's keys match its family's patterns; the one exception is the brand bundle's
     ``name=X`` (and ``name:xx``), which a chain store carries with ``brand=X``."""
-    allowed = {"brand": _Patterns.build(["name", "name:*"])}
+    allowed = {"brand": KeyPatterns.build(["name", "name:*"])}
     for family, family_bundles in bundles.items():
-        own = _Patterns.build(FAMILIES[family])
-        extra = allowed.get(family, _Patterns.build([]))
+        own = KeyPatterns.build(FAMILIES[family])
+        extra = allowed.get(family, KeyPatterns.build([]))
         stray = {k for b in family_bundles for k, _ in b if not own.match(k) and not extra.match(k)}
         assert not stray, (family, sorted(stray)[:10])
 
@@ -105,7 +105,7 @@ def test_deterministic_by_seed(gen):
 
 _DIGEST = """
 import hashlib, random
-from tagbert.irrelevant_tags import IrrelevantTagGenerator
+from tagbert.synth.irrelevant import IrrelevantTagGenerator
 gen, h = IrrelevantTagGenerator(exclude_families=["uk"]), hashlib.sha256()
 for s in range(300):
     for base in (None, {"highway": "residential"}, {"amenity": "cafe"}, {"building": "yes"}):
@@ -133,7 +133,7 @@ def test_max_families(gen):
 @pytest.mark.parametrize("excluded", [GENERALISATION_HOLDOUT, ("names", "wiki"), ("brand", "address", "tiger")])
 def test_exclude_families(excluded):
     gen = IrrelevantTagGenerator(exclude_families=excluded)
-    banned = _Patterns.build(p for f in excluded for p in FAMILIES[f])
+    banned = KeyPatterns.build(p for f in excluded for p in FAMILIES[f])
     for s in range(1500):
         for k, _ in gen.sample(random.Random(s), base(s)):
             assert not banned.match(k), (excluded, k)
@@ -154,8 +154,8 @@ def test_keys_the_matcher_keeps_are_never_generated():
 
 def test_holdout_families_have_keys_of_their_own(bundles):
     """Keys of the held-out families match no other family, and no other family writes them."""
-    held = _Patterns.build(p for f in GENERALISATION_HOLDOUT for p in FAMILIES[f])
-    others = _Patterns.build(p for f in FAMILIES if f not in GENERALISATION_HOLDOUT for p in FAMILIES[f])
+    held = KeyPatterns.build(p for f in GENERALISATION_HOLDOUT for p in FAMILIES[f])
+    others = KeyPatterns.build(p for f in FAMILIES if f not in GENERALISATION_HOLDOUT for p in FAMILIES[f])
     for family, family_bundles in bundles.items():
         for k, _ in (t for b in family_bundles for t in b):
             assert held.match(k) == (family in GENERALISATION_HOLDOUT), (family, k)
@@ -266,7 +266,7 @@ def test_formats_of_other_families(bundles):
 # -- options: family weights, long notes, brand with its name ---------------------------------------
 _DEFAULT_DIGEST = """
 import hashlib, random
-from tagbert.irrelevant_tags import IrrelevantTagGenerator
+from tagbert.synth.irrelevant import IrrelevantTagGenerator
 gen, h = IrrelevantTagGenerator(exclude_families=["uk"]), hashlib.sha256()
 for s in range(200):
     for base in (None, {"highway": "residential"}, {"amenity": "cafe", "name": "Kahvila"}, {"building": "yes"}, {"landuse": "grass"}):
@@ -359,9 +359,9 @@ def test_brand_with_name_keeps_the_name_a_cut_sample_would_lose():
             == [gens[1].sample(random.Random(s), poi) for s in range(100)])
 
 
-# -- invented import databases (tagbert/coined_imports.py) -------------------------------------------
+# -- invented import databases (tagbert/synth/coined.py) -------------------------------------------
 def test_coined_databases_are_stable_new_and_varied():
-    from tagbert.coined_imports import _reserved, coined_databases, coined_patterns
+    from tagbert.synth.coined import _reserved, coined_databases, coined_patterns
 
     dbs = coined_databases(300)
     assert coined_databases(40) == dbs[:40]  # database i does not depend on the count asked for
@@ -388,11 +388,12 @@ def test_coined_databases_are_stable_new_and_varied():
 
 
 def test_coined_imports_join_the_generator_and_the_run_relevance():
-    from tagbert.coined_imports import FAMILY, coined_databases
-    from tagbert.corpus import irrelevant_generator
+    from tagbert.relevance import COINED_FAMILY as FAMILY
+    from tagbert.synth.coined import coined_databases, run_matcher
+    from tagbert.data.corpus import irrelevant_generator
 
     cfg = load_config(CONFIGS / "base.yaml", ["data.coined_imports=50", "data.family_weights.coined_imports=40"])
-    matcher = KeyMatcher.of_run(cfg)
+    matcher = run_matcher(cfg)
     gen = irrelevant_generator(cfg.data, matcher)
     namespaces = {db.namespace for db in coined_databases(50)}
     assert FAMILY in gen.families and all(f not in gen.families for f in cfg.data.heldout_families)
@@ -405,12 +406,12 @@ def test_coined_imports_join_the_generator_and_the_run_relevance():
                 drawn[ns] += 1
     assert len(drawn) > 30  # many databases, not one
     assert all(matcher.is_irrelevant(db.fields[0].key) for db in coined_databases(50))
-    assert not KeyMatcher.of_run(load_config(None)).is_irrelevant(coined_databases(1)[0].fields[0].key)
+    assert not run_matcher(load_config(None)).is_irrelevant(coined_databases(1)[0].fields[0].key)
     # without a matcher, the bundled list with the run's invented namespaces
     assert FAMILY in irrelevant_generator(cfg.data).families
     # a generator whose matcher lacks the invented namespaces would drop all they write: an error
     with pytest.raises(ValueError, match="invented import namespaces"):
-        IrrelevantTagGenerator(coined_imports=5)
+        IrrelevantTagGenerator(coined=coined_databases(5))
     with pytest.raises(ValueError, match="invented import namespaces"):
         irrelevant_generator(cfg.data, KeyMatcher.default())
     with pytest.raises(ValueError, match="unknown irrelevant-tag families"):
@@ -422,16 +423,16 @@ def test_coined_imports_join_the_generator_and_the_run_relevance():
 
 
 def test_coined_imports_off_leave_the_generator_as_it_was():
-    plain, off = IrrelevantTagGenerator(), IrrelevantTagGenerator(coined_imports=0)
+    plain, off = IrrelevantTagGenerator(), IrrelevantTagGenerator(coined=())
     assert plain.families == off.families and plain.base_weights == off.base_weights
     assert ([plain.sample(random.Random(s), base(s)) for s in range(100)]
             == [off.sample(random.Random(s), base(s)) for s in range(100)])
 
 
 def test_value_word_names_carry_words_of_tag_values():
-    from tagbert.irrelevant_tags import _tag_value_words
+    from tagbert.synth.context import tag_value_words
 
-    words = set(_tag_value_words())
+    words = set(tag_value_words())
     assert {"Living", "Parking", "Bakery", "Primary", "School"} <= words and "Yes" not in words
     shop = Tagset({"shop": "art"})
 
@@ -454,7 +455,7 @@ def test_value_word_names_carry_words_of_tag_values():
     assert all(parse(serialize(Tagset(t))) == Tagset(t) for t in after if t)
     with pytest.raises(ValueError, match="value_word_names"):
         IrrelevantTagGenerator(value_word_names=2)
-    from tagbert.corpus import irrelevant_generator
+    from tagbert.data.corpus import irrelevant_generator
 
     gen = irrelevant_generator(load_config(CONFIGS / "base.yaml", ["data.value_word_names=0.3"]).data)
     assert gen.value_word_names == 0.3

@@ -1,4 +1,4 @@
-"""tagbert.loss: group-masked MNRL, its GradCache twin, multi-process gathering, trainer wiring."""
+"""tagbert.training.loss: group-masked MNRL, its GradCache twin, multi-process gathering, trainer wiring."""
 from __future__ import annotations
 
 import json
@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 import torch
 
-from tagbert.loss import NO_GROUP, CachedGroupMaskedMNRL, GroupMaskedMNRL, group_masked_infonce, to_loss_dataset
+from tagbert.training.loss import NO_GROUP, CachedGroupMaskedMNRL, GroupMaskedMNRL, group_masked_infonce, to_loss_dataset
 
 from ._dist_loss_worker import features_and_labels, load_tiny_model
 

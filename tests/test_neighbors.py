@@ -8,7 +8,7 @@ import pytest
 
 from tagbert.cli import main
 from tagbert.errors import InputError
-from tagbert.neighbors import build_index, cache_dir, find_neighbors, is_index, open_index
+from tagbert.inference.index import build_index, cache_dir, find_neighbors, is_index, open_index
 
 
 @pytest.fixture(autouse=True)
@@ -36,7 +36,7 @@ def test_index_matches_brute_force_and_is_reused(corpus, untrained_model):
     again, built_again = open_index(corpus, str(untrained_model))
     assert not built_again and again.folder == index.folder
     # a brute-force cosine search over a fresh embedding of the corpus gives the same answer
-    from tagbert.embedding import Embedder
+    from tagbert.inference.embedding import Embedder
 
     emb = Embedder(str(untrained_model))
     query = "highway=primary;lanes=2"
@@ -79,7 +79,7 @@ def test_changed_model_rebuilds(corpus, untrained_model, tmp_path):
     index, built = open_index(corpus, str(other))
     assert built and len(_cached()) == 2
     # and the new index holds the new model's vectors, not the old ones
-    from tagbert.embedding import Embedder
+    from tagbert.inference.embedding import Embedder
 
     fresh = Embedder(str(other)).embed_texts(index.texts[:3])
     fresh /= np.linalg.norm(fresh, axis=1, keepdims=True)

@@ -10,8 +10,8 @@ import sys
 import numpy as np
 import pytest
 
-from tagbert.embedding import Embedder
-from tagbert.tokenizer import unique_tagsets_with_sources
+from tagbert.inference.embedding import Embedder
+from tagbert.data.tokenizer import unique_tagsets_with_sources
 
 
 def _cos(a, b):
@@ -30,7 +30,7 @@ def test_embed_imports_no_torch():
 
 
 def test_same_vectors_as_sentence_transformers_on_the_bundled_tagsets(bundled_tagsets_path):
-    from tagbert.model import load_model
+    from tagbert.inference.model import load_model
     from tagbert.tags import serialize
 
     texts = [serialize(t) for t in unique_tagsets_with_sources(bundled_tagsets_path)[0][::3]]
@@ -43,8 +43,8 @@ def test_same_vectors_as_sentence_transformers_on_the_bundled_tagsets(bundled_ta
 
 
 def test_tagbert_base_ships_its_graph(monkeypatch):
-    import tagbert.onnx_encoder as oe
-    from tagbert.pretrained import pretrained_path
+    import tagbert.inference.onnx_encoder as oe
+    from tagbert.inference.pretrained import pretrained_path
 
     monkeypatch.setattr(oe, "build_graph", lambda *a, **k: pytest.fail("tagbert-base's graph was rebuilt"))
     assert Embedder("tagbert-base").model.graph == pretrained_path() / "onnx" / "model.onnx"
@@ -53,8 +53,8 @@ def test_tagbert_base_ships_its_graph(monkeypatch):
 def test_graph_is_built_once_per_set_of_weights(untrained_model, tmp_path, monkeypatch):
     import torch
 
-    import tagbert.onnx_encoder as oe
-    from tagbert.encoder import TagEncoder
+    import tagbert.inference.onnx_encoder as oe
+    from tagbert.inference.encoder import TagEncoder
 
     folder = tmp_path / "model"
     shutil.copytree(untrained_model, folder)
@@ -78,7 +78,7 @@ def test_graph_is_built_once_per_set_of_weights(untrained_model, tmp_path, monke
 
 
 def test_a_folder_without_cls_pooling_runs_on_torch(untrained_model, tmp_path):
-    from tagbert.model import save_initial_model
+    from tagbert.inference.model import save_initial_model
 
     plain = save_initial_model(untrained_model, None, tmp_path / "plain")  # no modules.json: mean pooling
     assert Embedder(plain).backend == "torch"

@@ -5,7 +5,9 @@ import pytest
 
 from tagbert.config import PairsConfig
 from tagbert.errors import ConfigError, InputError
-from tagbert.pairs import build_pairs, group_tagsets, load_pairs, pair_files, read_pairs
+from tagbert.data.grouping import group_tagsets
+from tagbert.data.pairs import build_pairs, load_pairs, read_pairs
+from tagbert.runs import pair_files
 from tagbert.relevance import KeyMatcher
 from tagbert.tags import Tagset, parse
 
@@ -104,7 +106,7 @@ def test_meta_counts_and_datasets_loading(pairs_dir):
 
 
 def test_irrelevant_variation_changes_only_irrelevant_tags(tagsets):
-    from tagbert.pairs import PairSampler
+    from tagbert.data.pair_sampling import PairSampler
 
     groups, _ = group_tagsets([(parse("highway=residential;name=Aumakatu;lanes=2"), 1),
                                (parse("amenity=cafe;name=Cafe X;phone=+358 1;website=https://x.fi"), 1)], M)
@@ -116,7 +118,7 @@ def test_irrelevant_variation_changes_only_irrelevant_tags(tagsets):
 
 
 def test_swapped_names_come_from_the_split_and_keep_the_relevant_tags():
-    from tagbert.pairs import PairSampler
+    from tagbert.data.pair_sampling import PairSampler
 
     members = ["highway=residential;name=Aumakatu;lanes=2", "amenity=cafe;name=Cafe X;phone=+358 1",
                "shop=art;name=Zetterberg Gallery", "building=yes"]
@@ -165,29 +167,30 @@ def test_cli_tokenizer_and_pairs(tagsets, tmp_path, capsys):
     ("2", {"1", "3"}), ("1", {"2"}), ("50", {"40", "60"}), ("30 mph", {"25 mph", "35 mph"}),
     ("3.5", {"3.0", "4.0"}), ("-1", {"-2", "0"}), ("15", {"14", "16"}), ("10%", {"9%", "11%"}),
 ])
-def test_neighbour_number_moves_one_step_in_the_same_format(value, allowed):
+def test_neighbor_number_moves_one_step_in_the_same_format(value, allowed):
     import random
 
-    from tagbert.pairs import neighbour_number
+    from tagbert.data.pair_sampling import neighbor_number
 
-    seen = {neighbour_number(value, random.Random(i)) for i in range(40)}
+    seen = {neighbor_number(value, random.Random(i)) for i in range(40)}
     assert seen == allowed
 
 
 @pytest.mark.parametrize("value", ["yes", "2;3", "none", "", "3 lanes", "1e5"])
-def test_neighbour_number_leaves_non_numbers_alone(value):
+def test_neighbor_number_leaves_non_numbers_alone(value):
     import random
 
-    from tagbert.pairs import neighbour_number
+    from tagbert.data.pair_sampling import neighbor_number
 
-    assert neighbour_number(value, random.Random(0)) is None
+    assert neighbor_number(value, random.Random(0)) is None
 
 
 def _one_edit_keys(cfg: PairsConfig, anchor: Tagset, n: int = 400) -> tuple[dict, list]:
     """Which key each of ``n`` one-edit negatives of ``anchor`` changed, and the new values."""
     from collections import Counter
 
-    from tagbert.pairs import Group, PairSampler
+    from tagbert.data.grouping import Group
+    from tagbert.data.pair_sampling import PairSampler
 
     group = Group(0, M.relevant_subset(anchor), [anchor])
     other_tags = parse("highway=residential;lanes=1;surface=gravel;colour=blue;fee=yes")
@@ -214,10 +217,10 @@ def test_focus_keys_are_edited_more_often():
     assert share(focused) > share(plain) + 0.2
 
 
-def test_numeric_neighbours_edit_lanes_by_one():
+def test_numeric_neighbors_edit_lanes_by_one():
     anchor = parse("highway=primary;lanes=2")
-    _, values = _one_edit_keys(PairsConfig(numeric_neighbours=1.0, focus_keys_weight=1.0), anchor)
+    _, values = _one_edit_keys(PairsConfig(numeric_neighbors=1.0, focus_keys_weight=1.0), anchor)
     lanes = [v for k, v in values if k == "lanes"]
     assert lanes and set(lanes) <= {"1", "3"}
-    _, values = _one_edit_keys(PairsConfig(numeric_neighbours=0.0), anchor)
+    _, values = _one_edit_keys(PairsConfig(numeric_neighbors=0.0), anchor)
     assert {v for k, v in values if k == "lanes"} == {"1"}  # the only other value seen with lanes

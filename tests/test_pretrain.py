@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from tagbert.config import load_config
-from tagbert.prepare import prepare
+from tagbert.data.prepare import prepare
 
 ROOT = Path(__file__).resolve().parent.parent
 TEXT = "lanes=2;oneway=yes"
@@ -107,7 +107,7 @@ def test_three_loaders_give_the_same_vector(tiny_run):
 def test_model_and_checkpoint_load_the_way_sdtagnet_loads_them(tiny_run, env, bundled_tagsets_path, tmp_path):
     """The trained model folder and its last trainer checkpoint (SDTagNet points nlp_model_path
     at one) through SDTagNet's calling convention, in today's and in SDTagNet's environment."""
-    from tagbert.tokenizer import unique_tagsets_with_sources
+    from tagbert.data.tokenizer import unique_tagsets_with_sources
 
     from ._sdtagnet import sdtagnet_python
     from .test_sdtagnet import check_sdtagnet_client
@@ -128,6 +128,38 @@ def test_resume_continues_from_checkpoint(tiny_run, tmp_path):
     steps = [r["step"] for r in rows if "loss" in r]
     assert steps[-1] == 40 and max(s for s in steps if s <= 30) == 30  # continued after step 30
     assert all(s > 30 for s in steps[steps.index(30) + 1:])
+
+
+OLD_TRAINING_ARGS = ROOT / "tests/fixtures/training_args_0.1.0.bin"  # torch.save'd by tagbert 0.1.0 (flat tree)
+
+
+def test_a_checkpoint_from_before_the_layout_change_resumes(tiny_run, tmp_path):
+    """Checkpoints pickle the batch sampler class by import path (training_args.bin). The fixture
+    names it ``tagbert.sampler.LengthSortedBatchSampler``, as every checkpoint written before the
+    subpackages did: a fresh process unpickles it as the class at its new home, and a run whose
+    checkpoints carry it resumes."""
+    assert b"tagbert.sampler" in __import__("zipfile").ZipFile(OLD_TRAINING_ARGS).read(
+        "training_args_0.1.0/data.pkl")
+    probe = ("import sys, torch; a = torch.load(sys.argv[1], weights_only=False); "
+             "from tagbert.training.sampler import LengthSortedBatchSampler as S; "
+             "print(a.batch_sampler is S, a.batch_sampler.__module__)")
+    out = subprocess.run([sys.executable, "-c", probe, str(OLD_TRAINING_ARGS)], capture_output=True, text=True,
+                         timeout=300, cwd=tmp_path, env={**os.environ, "PYTHONPATH": str(ROOT)})
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert out.stdout.split() == ["True", "tagbert.training.sampler"]
+
+    run, _ = tiny_run
+    old = tmp_path / "old"
+    shutil.copytree(run, old, ignore=shutil.ignore_patterns("model"))
+    ckpts = sorted((old / "checkpoints").glob("checkpoint-*"), key=lambda p: int(p.name.split("-")[1]))
+    for ckpt in ckpts:
+        shutil.copy2(OLD_TRAINING_ARGS, ckpt / "training_args.bin")
+    last = int(ckpts[-1].name.split("-")[1])
+    proc = subprocess.run(pretrain_cmd(old, "--resume", "--set", f"train.max_steps={last + 10}"),
+                          capture_output=True, text=True, timeout=900)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    steps = [json.loads(line).get("step") for line in (old / "train_log.jsonl").read_text().splitlines()]
+    assert max(s for s in steps if s is not None) == last + 10
 
 
 def test_unknown_config_key_is_an_error(tmp_path):
@@ -201,7 +233,7 @@ def _assert_same_optimizer(a: dict, b: dict) -> None:
 
 
 def _kill_after_checkpoint(cmd: list[str], ckpt: Path, timeout: float = 600) -> subprocess.Popen:
-    from tagbert.training import checkpoint_complete
+    from tagbert.training.checkpoints import checkpoint_complete
 
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     deadline = time.time() + timeout
@@ -219,7 +251,7 @@ def _kill_after_checkpoint(cmd: list[str], ckpt: Path, timeout: float = 600) -> 
 
 
 def test_sigkill_after_a_checkpoint_then_resume_matches_the_uninterrupted_run(tiny_run, tmp_path):
-    from tagbert.training import find_checkpoints
+    from tagbert.training.checkpoints import find_checkpoints
 
     ref = tiny_run[0].parent / "reference"
     run = tmp_path / "killed"
@@ -287,7 +319,7 @@ def _fake_checkpoint(folder: Path, step: int, *, drop: str | None = None, cut_st
 
 
 def test_find_checkpoints_skips_incomplete_ones(tmp_path):
-    from tagbert.training import find_checkpoints
+    from tagbert.training.checkpoints import find_checkpoints
 
     root = tmp_path / "checkpoints"
     assert find_checkpoints(root) == (None, [])
@@ -347,7 +379,7 @@ def _kill_processes_mentioning(text: str) -> int:
 @pytest.mark.slow
 @pytest.mark.skipif(not Path("/proc").is_dir(), reason="finds torchrun's workers through /proc")
 def test_two_processes_killed_and_resumed_match_an_uninterrupted_two_process_run(tiny_run, two_process_run, tmp_path):
-    from tagbert.training import checkpoint_complete, find_checkpoints
+    from tagbert.training.checkpoints import checkpoint_complete, find_checkpoints
 
     runs = {"uninterrupted": two_process_run[0], "killed": _copy_inputs(tiny_run, tmp_path / "killed")}
     proc = subprocess.Popen(_torchrun(runs["killed"]), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)

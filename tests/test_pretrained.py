@@ -11,7 +11,7 @@ import pytest
 
 import tagbert
 from tagbert.errors import InputError
-from tagbert.pretrained import pretrained_path, resolve_model
+from tagbert.inference.pretrained import pretrained_path, resolve_model
 
 TEXTS = ["highway=primary;lanes=2;oneway=yes", "amenity=cafe;name=Café Aalto", "building=yes"]
 
@@ -48,7 +48,7 @@ def test_every_loader_gives_the_same_vector():
     from sentence_transformers import SentenceTransformer
     from transformers import AutoModel, AutoTokenizer
 
-    from tagbert.embedding import Embedder
+    from tagbert.inference.embedding import Embedder
 
     path = pretrained_path()
     st = SentenceTransformer(str(path), device="cpu").encode(TEXTS, convert_to_numpy=True)

@@ -1,4 +1,4 @@
-"""The irrelevant-key matcher and the bundled list (tagbert/data/irrelevant_keys.txt)."""
+"""The irrelevant-key matcher and the bundled list (tagbert/resources/irrelevant_keys.txt)."""
 from __future__ import annotations
 
 import collections
@@ -8,11 +8,12 @@ from pathlib import Path
 import pytest
 
 from tagbert.config import RelevanceConfig, from_dict, load_config
-from tagbert.errors import ConfigError
+from tagbert.errors import ConfigError, InputError
 from tagbert.relevance import DEFAULT_LIST, KeyMatcher, read_pattern_file
+from tagbert.synth.coined import run_relevance_patterns
 from tagbert.tags import Tagset, parse
 
-HELSINKI = Path(str(resources.files("tagbert.data").joinpath("osm", "helsinki.osm.pbf")))
+HELSINKI = Path(str(resources.files("tagbert.resources").joinpath("osm", "helsinki.osm.pbf")))
 
 
 @pytest.fixture(scope="module")
@@ -156,7 +157,7 @@ def test_every_listed_pattern_matches_a_key(default):
 
 
 def test_default_list_is_package_data(tmp_path, monkeypatch):
-    res = resources.files("tagbert.data").joinpath(DEFAULT_LIST)
+    res = resources.files("tagbert.resources").joinpath(DEFAULT_LIST)
     assert res.is_file()
     monkeypatch.chdir(tmp_path)  # loading must not depend on the working directory
     assert read_pattern_file(None) == read_pattern_file(str(res))
@@ -305,7 +306,7 @@ def test_a_run_keeps_the_relevance_it_was_prepared_with(tmp_path):
                              f"data.out_dir={tmp_path / 'run'}"])
     run = RunFolder.of(cfg)
     run.root.mkdir()
-    run.record_relevance(cfg)
+    run.record_relevance(run_relevance_patterns(cfg))
     keys.write_text("highway\n")          # the file changes after prepare ...
     m = run.matcher()
     assert m.is_irrelevant("surface") and m.is_irrelevant("colour") and m.is_irrelevant("name")
@@ -329,8 +330,8 @@ def test_a_run_without_a_relevance_record_reads_its_config_or_the_bundled_list(t
 
 def test_a_run_records_the_namespaces_of_its_invented_imports(tmp_path):
     """``data.coined_imports`` adds each invented database's ``namespace:*`` to the run's
-    relevance, in ``relevance.txt`` and, for a run without one, from its prepare config."""
-    from tagbert.coined_imports import coined_databases
+    relevance, in ``relevance.txt``; a run without one cannot say which they were."""
+    from tagbert.synth.coined import coined_databases
     from tagbert.config import save_config
     from tagbert.runs import RunFolder
 
@@ -338,11 +339,12 @@ def test_a_run_records_the_namespaces_of_its_invented_imports(tmp_path):
     key = coined_databases(20)[-1].fields[0].key
     run = RunFolder.of(cfg)
     run.root.mkdir()
-    run.record_relevance(cfg)
+    run.record_relevance(run_relevance_patterns(cfg))
     assert run.matcher().is_irrelevant(key) and run.matcher().is_relevant("highway")
     assert f"{key.split(':')[0]}:*\n" in run.relevance.read_text()
     bare = RunFolder.at(tmp_path / "bare")
     bare.root.mkdir()
     save_config(cfg, bare.prepare_config)
-    assert bare.matcher().is_irrelevant(key)
+    with pytest.raises(InputError, match="relevance.txt is missing"):  # prepare always writes it
+        bare.matcher()
     assert KeyMatcher.default().is_relevant(key)  # the bundled list is unchanged

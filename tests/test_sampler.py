@@ -3,7 +3,7 @@ import random
 
 from datasets import Dataset
 
-from tagbert.sampler import LengthSortedBatchSampler, row_lengths
+from tagbert.training.sampler import LengthSortedBatchSampler, row_lengths
 
 
 def _dataset(n: int, seed: int = 0, negatives: bool = True) -> Dataset:

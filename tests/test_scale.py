@@ -20,8 +20,11 @@ import pyarrow.parquet as pq
 import pytest
 
 from tagbert.config import PairsConfig, TokenizerConfig, load_config
-from tagbert.pairs import NO_GROUP, GroupIndex, build_pairs, load_pairs, pair_files, read_pairs
+from tagbert.data.grouping import GroupIndex
+from tagbert.data.pairs import build_pairs, load_pairs, read_pairs
+from tagbert.runs import NO_GROUP, pair_files
 from tagbert.relevance import KeyMatcher
+from tagbert.synth.coined import run_matcher
 from tagbert.tags import parse
 
 from ._data import bundled_pairs, bundled_tagsets
@@ -36,7 +39,7 @@ GOLDEN_PAIRS = {
                 "validation.parquet": "8cd81044e62bc6204736ec4466564401baa7a4e5b352141b9b5929351e7fc793",
                 "groups.parquet": "49292289154a15805b38fd9edebbd31b76cee3493c2f7462c8486b59bf7436a3"},
     # configs/base.yaml's pairs section, with the generator of its data section (generated irrelevant
-    # tags on positives and anchors, focus keys, numeric neighbours), as it was before invented imports
+    # tags on positives and anchors, focus keys, numeric neighbors), as it was before invented imports
     # and value-word names (the second release's config): the new options off leave its bytes
     "base_v2": {"train": "ded3ad5b567f9efbee540603eba578b70f665e579fb47ba571eced858f197e81",
              "validation": "70a72b8363c07592f757fcf15dc6cef5a470a801d6b091195fbdddb11c756e9c",
@@ -116,11 +119,11 @@ def _config(name: str) -> tuple[PairsConfig, object, KeyMatcher | None]:
     if name in ("fixture", "swap"):
         return (PairsConfig(pairs_per_group=4, hard_negatives=True, swap_names=0.5 if name == "swap" else 0.0),
                 None, None)
-    from tagbert.corpus import irrelevant_generator
+    from tagbert.data.corpus import irrelevant_generator
 
     before = ["data.coined_imports=0", "data.value_word_names=0", "data.real_values=0"] if name == "base_v2" else []
     base = load_config("configs/base.yaml", before)
-    matcher = KeyMatcher.of_run(base)
+    matcher = run_matcher(base)
     return base.pairs, irrelevant_generator(base.data, matcher), matcher
 
 
@@ -207,9 +210,9 @@ def test_capped_state_is_deterministic_and_independent_of_row_order(third, tmp_p
 def test_shards_in_row_groups(tmp_path, rows, expected):
     import pyarrow as pa
 
-    from tagbert.pairs import _Shards
+    from tagbert.data.parquet_writers import Shards
 
-    out = _Shards(tmp_path, "train", [("group_id", pa.int64())], shard_rows=10, row_group_rows=4)
+    out = Shards(tmp_path, "train", [("group_id", pa.int64())], shard_rows=10, row_group_rows=4)
     for start in range(0, rows, 3):  # appended in chunks that fit neither size
         out.add({"group_id": list(range(start, min(rows, start + 3)))})
     files = out.close()
@@ -230,9 +233,9 @@ def test_a_memory_limit_too_small_for_the_sort_is_one_clear_error(tagsets, tmp_p
 def test_group_index_finds_groups_and_nothing_else():
     m = KeyMatcher.default()
     rel = [m.relevant_subset(parse(t)).canonical for t in ("highway=primary", "highway=primary;lanes=2", "amenity=cafe")]
-    from tagbert.pairs import _canonical_hash
+    from tagbert.data.grouping import canonical_hash
 
-    index = GroupIndex([_canonical_hash(c) for c in rel], [0, 1, 0])
+    index = GroupIndex([canonical_hash(c) for c in rel], [0, 1, 0])
     assert [index.get(c) for c in rel] == [0, 1, 2]
     assert index.get(parse("highway=secondary").canonical) == NO_GROUP and index.get(()) == NO_GROUP
 
@@ -240,12 +243,12 @@ def test_group_index_finds_groups_and_nothing_else():
 # -- tokenizer --------------------------------------------------------------------------------------
 @pytest.mark.parametrize("name", ["default", "base"])
 def test_tokenizer_unchanged_below_the_cap(tagsets, tmp_path, name):
-    from tagbert.tokenizer import train_tokenizer
+    from tagbert.data.tokenizer import train_tokenizer
 
     cfg = TokenizerConfig() if name == "default" else load_config("configs/base.yaml").tokenizer
     from tokenizers import Tokenizer
 
-    from tagbert.tokenizer import SDTAGNET_STEPS, reads_sdtagnet_text
+    from tagbert.data.tokenizer import SDTAGNET_STEPS, reads_sdtagnet_text
 
     report = train_tokenizer(tagsets, tmp_path / "tok", cfg, batch_rows=1000)
     # the golden digests predate the normaliser steps that read SDTagNet's text (issue #22): the
@@ -259,7 +262,7 @@ def test_tokenizer_unchanged_below_the_cap(tagsets, tmp_path, name):
 
 
 def test_tokenizer_sample_is_bounded_deterministic_and_order_free(tagsets, shuffled, tmp_path):
-    from tagbert.tokenizer import _TRAIN, _iter_rows, _plan, train_tokenizer
+    from tagbert.data.tokenizer import _TRAIN, _iter_rows, _plan, train_tokenizer
 
     cfg = TokenizerConfig(vocab_size=1500, max_texts=1000)
 
@@ -280,12 +283,12 @@ def test_tokenizer_sample_is_bounded_deterministic_and_order_free(tagsets, shuff
 
 
 def test_bottom_k_keeps_every_item_up_to_the_cap_then_the_smallest_hashes_in_order():
-    from tagbert.pairs import _BottomK, _mix64
+    from tagbert.data.bounded import BottomK, mix64
 
     for cap, n in [(5, 3), (5, 5), (5, 6), (7, 1000), (1, 50)]:
-        kept = _BottomK(cap, 99)
+        kept = BottomK(cap, 99)
         for i in range(n):
             kept.add(f"item{i}")
-        smallest = sorted(sorted(range(n), key=lambda i: _mix64(i ^ 99))[:cap])
+        smallest = sorted(sorted(range(n), key=lambda i: mix64(i ^ 99))[:cap])
         assert kept.items() == [f"item{i}" for i in smallest]
         assert kept.seen == n

@@ -2,9 +2,9 @@ import numpy as np
 import pytest
 
 from tagbert.cli import main
-from tagbert.embedding import Embedder
+from tagbert.inference.embedding import Embedder
 from tagbert.errors import InputError
-from tagbert.store import EmbeddingStore, write_store
+from tagbert.inference.store import EmbeddingStore, write_store
 from tagbert.tags import parse
 
 

@@ -1,5 +1,6 @@
-"""Synthetic tagsets from the iD tagging schema: the packaged data (tagbert/data/presets.json.gz),
-the sampler (tagbert/synthetic.py) and the build script (scripts/build_presets.py)."""
+"""Synthetic tagsets from the iD tagging schema: the packaged data (tagbert/resources/presets.json.gz),
+the presets (tagbert/synth/presets.py), the sampler (tagbert/synth/preset_sampler.py) and the build
+script (scripts/build_presets.py)."""
 from __future__ import annotations
 
 import collections
@@ -15,7 +16,8 @@ from pathlib import Path
 import pytest
 
 from tagbert.relevance import KeyMatcher
-from tagbert.synthetic import PresetSampler, generate, heldout_presets, load_presets
+from tagbert.synth.preset_sampler import PresetSampler, generate
+from tagbert.synth.presets import heldout_presets, load_presets
 from tagbert.tags import serialize
 
 BUILD = Path(__file__).resolve().parent.parent / "scripts" / "build_presets.py"
@@ -70,7 +72,7 @@ def test_same_seed_same_tagsets_other_seed_others(presets):
 
 def test_same_tagsets_in_another_process(presets):
     """No dependence on hash randomisation: a process with another PYTHONHASHSEED agrees."""
-    code = ("from tagbert.synthetic import generate\nfrom tagbert.tags import serialize\n"
+    code = ("from tagbert.synth.preset_sampler import generate\nfrom tagbert.tags import serialize\n"
             "print('\\n'.join(p + ' ' + serialize(t) for p, t in generate(300, seed=7)))")
     env = dict(os.environ, PYTHONHASHSEED="12345")
     out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True, env=env).stdout
@@ -220,9 +222,9 @@ def test_build_script_is_deterministic_and_resolves_the_schema(tmp_path):
 def test_real_values_of_attribute_keys_join_the_presets_values(presets):
     """``data.real_values``: a share of attribute values is drawn from the real inputs' values of
     the key (``surface=cobblestone``, which no iD field lists), in their proportions."""
-    from tagbert.corpus import synthetic_tagsets
+    from tagbert.data.corpus import synthetic_tagsets
     from tagbert.config import DataConfig
-    from tagbert.synthetic import REAL_VALUE_KEYS, real_value_counts
+    from tagbert.synth.preset_sampler import REAL_VALUE_KEYS, real_value_counts
 
     counts = real_value_counts([["highway", "surface"], ["surface"], ["surface", "lanes"], ["surface"], ["lanes"]] * 2,
                                [["primary", "cobblestone"], ["cobblestone"], ["asphalt", "2"], ["wood_chips"], ["3"]] * 2,

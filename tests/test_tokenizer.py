@@ -5,8 +5,8 @@ import pytest
 
 from tagbert.config import TokenizerConfig
 from tagbert.errors import ConfigError, InputError
-from tagbert.tokenizer import (SPECIAL_TOKENS, build_tokenizer_model, load_tokenizer, train_tokenizer,
-                               train_wordpiece, word_counts)
+from tagbert.data.tokenizer import SPECIAL_TOKENS, build_tokenizer_model, load_tokenizer, train_tokenizer
+from tagbert.data.wordpiece import train_wordpiece, word_counts
 
 from ._data import bundled_tagsets
 

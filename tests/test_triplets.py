@@ -75,7 +75,7 @@ def test_trainer_logs_the_evaluator_at_every_evaluation_step(tmp_path, untrained
     from sentence_transformers.sentence_transformer.losses import MultipleNegativesRankingLoss
 
     from tagbert.evaluation.triplets import heldout_triplet_evaluator
-    from tagbert.model import load_model
+    from tagbert.inference.model import load_model
 
     model = load_model(untrained_model)
     ev = heldout_triplet_evaluator(_pairs_folder(tmp_path, ROWS))

@@ -26,7 +26,7 @@ def installed(tmp_path_factory):
     names = set(zipfile.ZipFile(wheel).namelist())
     for shipped in ("tagbert/configs/base.yaml", "tagbert/configs/tiny.yaml", "tagbert/model_cards/tagbert.md",
                     "tagbert/panels/heatmap.txt", "tagbert/models/tagbert-base/model.safetensors",
-                    "tagbert/models/tagbert-base/onnx/model.onnx", "tagbert/data/presets.json.gz"):
+                    "tagbert/models/tagbert-base/onnx/model.onnx", "tagbert/resources/presets.json.gz"):
         assert shipped in names, shipped
     site = tmp / "site"
     inst = subprocess.run([sys.executable, "-m", "pip", "install", "--no-deps", "-q", "--target", str(site), str(wheel)],

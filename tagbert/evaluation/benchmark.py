@@ -11,10 +11,10 @@ from pathlib import Path
 from ..errors import InputError
 from ..io import write_text
 from .data import load_run, real_part, run_matcher
-from .evaluators import (SUITES, ClassSeparation, Evaluator, Figures, Generalisation, LinearProbes, Neighbours,
+from .evaluators import (SUITES, ClassSeparation, Evaluator, Figures, Generalisation, LinearProbes, Neighbors,
                          Retrieval, Sensitivity)
 from .figures import read_panel, slugs_for
-from .models import CachedEmbed, EvalModel, resolve_models
+from ..inference.specs import CachedEmbed, EvalModel, resolve_models
 from .report import render_report, tables
 
 
@@ -44,7 +44,7 @@ def run_eval(model_specs: list[str], out_dir: str | Path, run_dir: str | Path = 
     make = {
         "sensitivity": lambda: Sensitivity({"heldout": heldout_bases, "all": all_bases}, seed, matcher),
         "retrieval": lambda: Retrieval(data, matcher, k),
-        "neighbors": lambda: Neighbours(data.tagsets, k, matcher),
+        "neighbors": lambda: Neighbors(data.tagsets, k, matcher),
         "linear_probes": lambda: LinearProbes(data.tagsets, seed),
         "generalisation": lambda: Generalisation(run, full, matcher, seed=seed, max_bases=min(max_bases, 1500)),
         "class_separation": ClassSeparation,

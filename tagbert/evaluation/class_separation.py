@@ -7,7 +7,7 @@ mean, the share of pairs above 0.90 and 0.95, and the most confused pairs. A map
 ``pharmacy`` and ``bar`` far apart; the one-edit triplets hide a collapse here, because an
 irrelevant edit sits near 0.98, so a class change at 0.95 still counts as a win.
 
-The values come from the iD tagging schema that ships with tagbert (``tagbert/data/presets.json.gz``):
+The values come from the iD tagging schema that ships with tagbert (``tagbert/resources/presets.json.gz``):
 the presets whose only tag is ``key=value``, most used first (the presets' weights), and for keys
 that are fields rather than presets (``cuisine``, ``surface``) the field's options in their
 order. At most :data:`MAX_VALUES` per key.
@@ -30,7 +30,7 @@ WORST = 5
 
 def class_values(presets=None, keys=KEYS, max_values: int = MAX_VALUES) -> dict[str, list[str]]:
     """The values of each key, as described in the module docstring."""
-    from ..synthetic import load_presets
+    from ..synth.presets import load_presets
 
     presets = presets if presets is not None else load_presets()
     weights: dict[str, dict[str, float]] = {k: {} for k in keys}

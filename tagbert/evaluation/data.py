@@ -30,8 +30,8 @@ def run_matcher(run_dir: str | Path) -> KeyMatcher:
 
 
 def load_run(run_dir: str | Path, matcher: KeyMatcher | None = None) -> RunData:
-    from ..corpus import read_sources
-    from ..extract import iter_tagsets, read_tagsets
+    from ..data.corpus import read_sources
+    from ..data.tagsets import iter_tagsets, read_tagsets
 
     from ..runs import RunFolder
 

@@ -162,7 +162,7 @@ IMPORT_FAMILIES = ("tiger", "nhd", "us_local_imports", "nz", "japan", "europe_im
 
 @functools.lru_cache(maxsize=1)
 def _generator():
-    from ..irrelevant_tags import IrrelevantTagGenerator
+    from ..synth.irrelevant import IrrelevantTagGenerator
 
     return IrrelevantTagGenerator()
 

@@ -15,8 +15,8 @@ Suites (in order of importance):
 * ``retrieval``: held-out members as queries; corpus = held-out members + validation-pair positives
   and one-edit negatives; relevant = same relevant subset. MRR@10, nDCG@10, Recall@1/10
   (:mod:`tagbert.evaluation.retrieval`).
-* ``neighbors``: faiss k-NN over all unique tagsets; share of neighbours in the query's relevant group,
-  with its primary feature (key=value) and its primary key (:mod:`tagbert.evaluation.neighbours`).
+* ``neighbors``: faiss k-NN over all unique tagsets; share of neighbors in the query's relevant group,
+  with its primary feature (key=value) and its primary key (:mod:`tagbert.evaluation.neighbors`).
 * ``linear_probes``: logistic regression on frozen embeddings: road class, oneway, lanes, crossing
   (:mod:`tagbert.evaluation.linear_probes`).
 * ``generalisation``: the sensitivity edits per source on data training never saw (held-out presets,
@@ -42,8 +42,8 @@ from .data import RunData
 from .figures import plot_heatmap, plot_loss, plot_pca
 from .generalisation import build_generalisation, generalisation_edits, generalisation_rows, generalisation_scores
 from .linear_probes import linear_probe_scores
-from .models import EvalModel
-from .neighbours import neighbor_scores
+from ..inference.specs import EvalModel
+from .neighbors import neighbor_scores
 from .retrieval import build_retrieval, retrieval_scores
 from .sensitivity import build_edits, sensitivity_scores
 
@@ -120,7 +120,7 @@ class Retrieval(Evaluator):
                 for key in (f"mrr@{self.k}", f"ndcg@{self.k}", "recall@1", f"recall@{self.k}")]
 
 
-class Neighbours(Evaluator):
+class Neighbors(Evaluator):
     name = "neighbors"
 
     def __init__(self, tagsets: list[Tagset], k: int = 10, matcher: KeyMatcher | None = None):
@@ -135,9 +135,9 @@ class Neighbours(Evaluator):
             return []
         nb = results["neighbors"]
         note = (f"faiss inner product over unit vectors, {nb['queries']} unique tagsets as queries; "
-                f"share of the {self.k} nearest neighbours (self excluded). Upper bound for same_group: "
+                f"share of the {self.k} nearest neighbors (self excluded). Upper bound for same_group: "
                 f"{nb['max_possible_same_group']:.3f} (most groups have one member).")
-        return [("nearest neighbours", key, v, note) for key, v in nb.items() if key.startswith("same_")]
+        return [("nearest neighbors", key, v, note) for key, v in nb.items() if key.startswith("same_")]
 
 
 class LinearProbes(Evaluator):

@@ -60,7 +60,8 @@ def build_generalisation(run_dir: str | Path, data, matcher: KeyMatcher, *, max_
         out.bases[f"in-domain {src}"] = _sample(by_source[src], max_bases, rng)
 
     if cfg is not None and cfg.data.heldout_presets > 0:
-        from ..synthetic import PresetSampler, heldout_presets, load_presets
+        from ..synth.preset_sampler import PresetSampler
+        from ..synth.presets import heldout_presets, load_presets
 
         presets = load_presets()
         held = heldout_presets(presets, cfg.data.heldout_presets, cfg.data.seed)
@@ -84,7 +85,8 @@ def build_generalisation(run_dir: str | Path, data, matcher: KeyMatcher, *, max_
     else:
         candidates = []
     if candidates:
-        from ..extract import extract_tagsets, iter_tagsets
+        from ..data.extract import extract_tagsets
+        from ..data.tagsets import iter_tagsets
 
         trained = {matcher.relevant_subset(ts).canonical for ts in data.tagsets}
         for path in candidates:
@@ -94,7 +96,7 @@ def build_generalisation(run_dir: str | Path, data, matcher: KeyMatcher, *, max_
                 out.bases[f"held-out extract {path.name}"] = _sample(fresh, max_bases, rng)
 
     if cfg is not None and cfg.data.heldout_families:
-        from ..irrelevant_tags import FAMILIES, IrrelevantTagGenerator
+        from ..synth.irrelevant import FAMILIES, IrrelevantTagGenerator
 
         gen = IrrelevantTagGenerator(matcher)
         held = list(cfg.data.heldout_families)

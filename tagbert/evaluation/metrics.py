@@ -7,18 +7,13 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..inference.embedding import unit  # noqa: F401 (the evaluators' unit vectors are the index's)
 from ..tags import Tagset
 
 PRIMARY_KEYS = ("highway", "railway", "waterway", "aeroway", "aerialway", "amenity", "shop", "tourism",
                 "leisure", "office", "craft", "healthcare", "emergency", "public_transport", "man_made",
                 "power", "barrier", "historic", "military", "building", "landuse", "natural", "place",
                 "boundary", "route", "entrance", "crossing", "traffic_sign")
-
-
-def unit(x: np.ndarray, dtype=np.float32) -> np.ndarray:
-    """Rows scaled to unit length (a zero row stays zero), as a C-contiguous ``dtype`` array."""
-    x = np.asarray(x, dtype=dtype)
-    return np.ascontiguousarray(x / np.maximum(np.linalg.norm(x, axis=1, keepdims=True), 1e-12))
 
 
 def paired_cosine(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -67,7 +62,7 @@ def retrieval_metrics(scores: np.ndarray, relevant: np.ndarray, *, exclude: np.n
 
 
 def neighbor_shares(neighbors: np.ndarray, labels: list, query_labels: list | None = None) -> float:
-    """Mean over queries of the share of its neighbours (``neighbors`` (q, k) indices into
+    """Mean over queries of the share of its neighbors (``neighbors`` (q, k) indices into
     ``labels``, -1 = none) whose label equals the query's; queries with label None are skipped."""
     query_labels = labels if query_labels is None else query_labels
     shares = []
@@ -81,7 +76,7 @@ def neighbor_shares(neighbors: np.ndarray, labels: list, query_labels: list | No
 
 
 def knn(emb: np.ndarray, k: int, queries: np.ndarray | None = None, *, exclude_self: bool = True):
-    """Cosine k nearest neighbours with a faiss inner-product index over unit vectors. With
+    """Cosine k nearest neighbors with a faiss inner-product index over unit vectors. With
     ``exclude_self`` (queries are the corpus rows), each row's own index is removed.
     Returns (scores (q, k), indices (q, k))."""
     import faiss

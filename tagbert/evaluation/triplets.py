@@ -58,7 +58,7 @@ def heldout_triplet_evaluator(pairs_dir: str | Path, *, max_rows: int = 2000, se
                               name: str = "heldout_triplets", batch_size: int = 256) -> HeldoutTripletEvaluator | None:
     """The evaluator of up to ``max_rows`` validation rows of ``pairs_dir`` (drawn by ``seed``;
     -1: all of them, in order); None when the pairs have no negatives."""
-    from ..pairs import read_pairs
+    from ..data.pairs import read_pairs
 
     table = read_pairs(pairs_dir, "validation")
     if "negative" not in table.column_names or table.num_rows == 0:

@@ -1,0 +1,349 @@
+"""WordPiece tokenizer trained on the ``key=value`` text of unique tagsets.
+
+Design choices (each serves "small meaningful edits move the embedding, names do not"):
+
+* Normalisation: NFC, then lowercase. OSM keys and the values that matter (``highway=primary``,
+  ``oneway=yes``, ``surface=asphalt``) are lowercase by convention; case mostly varies in names,
+  which are irrelevant, so folding case spends no vocabulary on ``Mannerheimintie`` vs
+  ``MANNERHEIMINTIE``. Accents are kept (``ä``/``ö`` carry Finnish sub-words; stripping them
+  would merge unrelated names into fewer but noisier pieces).
+* Pre-tokenisation: a whole key with its ``=`` (``highway=``, ``addr:street=``) is one piece at
+  the start of each tag, so a frequent key becomes a single token that says "this is a key" and
+  where its value starts; rare keys still split into sub-words. In values, runs of letters and
+  runs of digits are pieces and every other character (``;``, ``:``, ``+``, ``/``) is its own
+  token; whitespace separates. The ``;`` between tags stays a token (it also occurs inside
+  values: ``cuisine=pizza;burger``). Measured on the bundled data (held-out tagsets), this gives
+  37 tokens per tagset against 55 for BERT-style splitting of every ``:``, ``=`` and ``;``,
+  and training cost on a CPU grows with tokens.
+* Digits: runs of digits stay together (``maxspeed=50`` gives ``50``, ``Q12345`` gives ``q``
+  ``12`` ``##34`` ``##5``). Frequent numbers (lane counts, speeds, levels) become single tokens;
+  long IDs and phone numbers fall into a few ``##`` pieces instead of one token per digit.
+* Training: our own WordPiece trainer (:func:`tagbert.data.wordpiece.train_wordpiece`), not the ``tokenizers`` library's.
+  It follows the library's WordPiece (BPE-style) trainer: count the words, start from the
+  characters, repeatedly merge the most frequent adjacent pair. The library breaks ties between
+  equal-count pairs partly in the order of a hash map seeded at random per process, so at 8,000
+  tokens two runs on the bundled data differed in 40 to 50 tokens. Here ties go to the pair of
+  older tokens in a fixed numbering (see :func:`train_wordpiece`), so the same tagsets and config
+  give a byte-identical tokenizer folder in any process; the held-out [UNK] rate and tokens per
+  tagset equal the library's (0.018 %, 37.4 at 8,000 tokens on the bundled data). The vocabulary
+  is loaded into ``tokenizers.models.WordPiece``, whose greedy longest-match tokenisation is
+  deterministic. Training takes about a second on the bundled data (pure Python, incremental).
+"""
+from __future__ import annotations
+
+import json
+import random
+from pathlib import Path
+
+from ..config import TokenizerConfig
+from ..errors import InputError
+from ..io import atomic_path, write_text
+from ..splits import in_share
+from ..tags import serialize
+from .wordpiece import CONTINUING_PREFIX, train_wordpiece, word_counts
+
+# pieces, in order of preference: a whole key with its '=' at the start of a tag; a run of letters;
+# a run of digits; any other single character (';', ':', '+', '/', ...). Whitespace separates.
+PRE_TOKEN_PATTERN = r"(?:^|(?<=;))[^=;]+=|[\p{L}\p{M}]+|\p{N}+|[^\s\p{L}\p{M}\p{N}]"
+# with ``tokenizer.whole_tags: all``: first, a whole tag ``key=value`` whose value has no whitespace and no
+# ';' is one word, so WordPiece learns frequent tags (``lanes=2``, ``maxspeed=50``, ``oneway=yes``)
+# as single tokens and spells rarer ones as the key plus ``##`` pieces of the value.
+WHOLE_TAG_PATTERN = r"(?:^|(?<=;))[^=;\s]+=[^;\s]+(?=;|$)|" + PRE_TOKEN_PATTERN
+# with ``tokenizer.whole_tags: numbers``: only tags whose value is a number or yes/no are whole
+# words (``lanes=2``, ``maxspeed=50``, ``oneway=yes``): the values that mean nothing without their
+# key. Word values (``highway=primary``) keep the key and value tokens they share with other tags.
+NUMERIC_TAG_PATTERN = r"(?:^|(?<=;))[^=;\s]+=(?:-?\d+(?:\.\d+)?|yes|no)(?=;|$)|" + PRE_TOKEN_PATTERN
+_PATTERNS = {"none": PRE_TOKEN_PATTERN, "numbers": NUMERIC_TAG_PATTERN, "all": WHOLE_TAG_PATTERN}
+# SDTagNet writes an element's tags as ``key: value, key: value, `` (always with the trailing
+# ``, ``). These normaliser steps, applied only to a text that ends in ``, `` (a tagbert text never
+# does: values are stripped), rewrite it as the ``key=value;key=value`` text tagbert's ``serialize``
+# writes for the same tags, so both formats give the same tokens (tests/test_sdtagnet.py checks it
+# on every bundled tagset). A ``, `` starts a new tag only where ``key: `` follows it (a key has no
+# whitespace, ``=``, ``;`` or ``,``), so ``tiger:county: Alameda, CA, `` keeps its comma; a value
+# that itself holds ``, word: `` (free text) is read as two tags. ``\`` and ``;`` are escaped as
+# ``serialize`` escapes them. In order: escape ``\``; escape a ``;`` whose rest of the value holds
+# ``=`` or is blank; ``, `` before ``key: `` to ``;``; a tag's first ``: `` to ``=``; drop the
+# trailing ``, ``. The empty text stays empty ([CLS] [SEP]).
+_IS_SDTAGNET = r"(?=[\s\S]*, \z)"
+_TAG_END = r"(?:, [^\s=;,]+: |, \z)"
+SDTAGNET_STEPS = (
+    (r"\\" + _IS_SDTAGNET, "\\\\"),
+    (r";(?=(?:(?!" + _TAG_END + r")[\s\S])*=|\s*" + _TAG_END + ")" + _IS_SDTAGNET, "\\;"),
+    (r", (?=[^\s=;,]+: )" + _IS_SDTAGNET, ";"),
+    (r"(?:\A|(?<=;))[^\s=;,]+\K: " + _IS_SDTAGNET, "="),
+    (r", \z", ""),
+)
+SPECIAL_TOKENS = ["[PAD]", "[UNK]", "[CLS]", "[SEP]", "[MASK]"]
+
+
+def build_tokenizer_model(whole_tags: str = "none"):
+    """An untrained WordPiece pipeline with tagbert's normaliser and pre-tokeniser
+    (``whole_tags``: ``none``, ``numbers`` or ``all``; see ``TokenizerConfig.whole_tags``)."""
+    from tokenizers import Regex, Tokenizer, decoders, models, normalizers, pre_tokenizers
+
+    tok = Tokenizer(models.WordPiece(unk_token="[UNK]", max_input_chars_per_word=100))
+    tok.normalizer = normalizers.Sequence([normalizers.NFC(), normalizers.Lowercase()]
+                                          + [normalizers.Replace(Regex(p), c) for p, c in SDTAGNET_STEPS])
+    tok.pre_tokenizer = pre_tokenizers.Sequence(
+        [pre_tokenizers.Split(Regex(_PATTERNS[whole_tags]), "isolated"), pre_tokenizers.WhitespaceSplit()]
+    )
+    tok.decoder = decoders.WordPiece(prefix="##")
+    return tok
+
+
+def _sdtagnet_json() -> list[dict]:
+    return [{"type": "Replace", "pattern": {"Regex": p}, "content": c} for p, c in SDTAGNET_STEPS]
+
+
+def reads_sdtagnet_text(tokenizer_json: dict) -> bool:
+    """Whether a ``tokenizer.json`` (parsed) ends its normaliser with :data:`SDTAGNET_STEPS`."""
+    norm = tokenizer_json.get("normalizer") or {}
+    steps = norm.get("normalizers", [norm]) if norm.get("type") == "Sequence" else [norm]
+    want = _sdtagnet_json()
+    return steps[-len(want):] == want
+
+
+def with_sdtagnet_text(tokenizer_json: dict) -> dict:
+    """A ``tokenizer.json`` (parsed) whose normaliser also reads SDTagNet's ``key: value, ``
+    text (:data:`SDTAGNET_STEPS`); the same object when it already does. Tokens of tagbert's own
+    text do not change (tokenizers trained before the step keep their vocabulary)."""
+    if reads_sdtagnet_text(tokenizer_json):
+        return tokenizer_json
+    norm = tokenizer_json.get("normalizer")
+    steps = [] if norm is None else (norm["normalizers"] if norm.get("type") == "Sequence" else [norm])
+    return {**tokenizer_json, "normalizer": {"type": "Sequence", "normalizers": steps + _sdtagnet_json()}}
+
+
+def unique_tagsets_with_sources(tagsets_path: str | Path) -> tuple[list, list[str]]:
+    """The non-empty unique tagsets of an extract or corpus, and the source of each (in memory;
+    :func:`train_tokenizer` streams instead)."""
+    rows = [(ts, src) for _, ts, src in _iter_rows(tagsets_path)]
+    return [ts for ts, _ in rows], [src for _, src in rows]
+
+
+def _iter_rows(tagsets_path: str | Path, wanted=None, *, batch_rows: int = 1 << 15):
+    """(row number, tagset, source) of every non-empty tagset of an extract or corpus, streamed
+    in batches; with ``wanted`` (a function of the row number), only the rows it accepts are
+    parsed. A plain extract (no ``source`` column) is one real source named after its inputs."""
+    from .corpus import SOURCE_COLUMN
+    from .tagsets import input_names, iter_tagset_batches, open_tagsets
+    from ..tags import Tagset
+
+    pf = open_tagsets(tagsets_path)
+    names = input_names(pf.schema_arrow.empty_table())
+    default_source = "real:" + ("+".join(names) if names else Path(tagsets_path).name)
+    row = 0
+    for table in iter_tagset_batches(tagsets_path, batch_rows=batch_rows, extra=(SOURCE_COLUMN,)):
+        n = table.num_rows
+        take = range(n) if wanted is None else [i for i in range(n) if wanted(row + i)]
+        if take:
+            part = table if wanted is None else table.take(list(take))
+            keys, values = part.column("keys").to_pylist(), part.column("values").to_pylist()
+            sources = (part.column(SOURCE_COLUMN).to_pylist() if SOURCE_COLUMN in part.column_names
+                       else [default_source] * len(take))
+            for i, k, v, src in zip(take, keys, values, sources):
+                ts = Tagset.from_osm(k, v)
+                if len(ts):
+                    yield row + i, ts, src
+        row += n
+
+
+# what pass 1 of train_tokenizer learns about each row
+_EMPTY, _HELDOUT, _TRAIN, _UNSAMPLED = 0, 1, 2, 3
+
+
+def _sample_hash(text: str, seed: int) -> int:
+    """A 64-bit hash of a canonical text for the tokenizer's training sample (salted apart from
+    the held-out split's hash, so the sample is not the held-out share's neighbor)."""
+    import hashlib
+
+    return int.from_bytes(hashlib.blake2b(f"{seed}:tokenizer-sample:{text}".encode(), digest_size=8).digest(), "big")
+
+
+def _plan(tagsets_path, cfg: TokenizerConfig, batch_rows: int):
+    """Pass 1 of :func:`train_tokenizer`: for every row (a byte each) whether it is empty,
+    held out, in the training sample or a training tagset left out of it; the number of training
+    and held-out tagsets, the sample's size and the held-out tagsets' sources."""
+    from array import array
+
+    kinds = bytearray()
+    hashes = array("Q")  # of the training rows, in row order
+    n_train = n_heldout = 0
+    held_sources: set[str] = set()
+    for row, ts, src in _iter_rows(tagsets_path, batch_rows=batch_rows):
+        kinds.extend(b"\0" * (row + 1 - len(kinds)))
+        text = serialize(ts, sort=True)  # the split hashes the canonical text
+        if in_share(text, cfg.heldout_fraction, cfg.seed):
+            kinds[row] = _HELDOUT
+            n_heldout += 1
+            held_sources.add(src)
+        else:
+            kinds[row] = _TRAIN
+            n_train += 1
+            hashes.append(_sample_hash(text, cfg.seed))
+    used = n_train
+    if n_train > cfg.max_texts:  # keep the max_texts smallest hashes
+        import numpy as np
+
+        h = np.frombuffer(hashes, dtype=np.uint64)
+        threshold = np.partition(h, cfg.max_texts - 1)[cfg.max_texts - 1]
+        keep = iter((h <= threshold).tolist())
+        for row, kind in enumerate(kinds):
+            if kind == _TRAIN and not next(keep):
+                kinds[row] = _UNSAMPLED
+        used = int((h <= threshold).sum())
+    return kinds, n_train, n_heldout, used, held_sources
+
+
+def train_tokenizer(tagsets_path: str | Path, out_dir: str | Path, cfg: TokenizerConfig | None = None,
+                    *, progress: bool = False, batch_rows: int = 1 << 15, overwrite: bool = False) -> dict:
+    """Train on the unique tagsets (minus a held-out share), save an AutoTokenizer-loadable
+    folder, and return a report with the held-out [UNK] rate and mean tokens per tagset.
+
+    At most ``tokenizer.max_texts`` training tagsets are used: above it, those with the smallest
+    hash of their canonical text (so the sample does not depend on the input's order). The corpus
+    is streamed in batches three times (split and sample, word counts, held-out measurement),
+    so memory grows with the sample's distinct words, not with the corpus.
+
+    Deterministic: the same tagsets and config give a byte-identical folder in any process
+    (see :func:`train_wordpiece` for the tie-break)."""
+    from ..io import check_replaceable
+
+    check_replaceable(out_dir, "tokenizer", overwrite=overwrite)  # before the training, not after
+    from tokenizers import models, processors
+    from transformers import PreTrainedTokenizerFast
+
+    cfg = cfg or TokenizerConfig()  # checked when built (config.MIN_VOCAB_SIZE and the rest)
+    kinds, n_train, n_heldout, used, held_sources = _plan(tagsets_path, cfg, batch_rows)
+    if not n_train and not n_heldout:
+        raise InputError(f"{tagsets_path}: no tagsets to train a tokenizer on")
+    if not n_train:
+        raise InputError(f"{tagsets_path}: every tagset fell in the held-out share; lower heldout_fraction")
+
+    # pass 2: word counts of the sample, each text in a shuffled tag order (so sub-word statistics
+    # do not depend on key order), one RNG stream in row order
+    rng = random.Random(cfg.seed)
+    train_text = (serialize(ts, rng=rng) for _, ts, _ in _iter_rows(
+        tagsets_path, lambda r: kinds[r] == _TRAIN if r < len(kinds) else False, batch_rows=batch_rows))
+    tok = build_tokenizer_model(cfg.whole_tags)
+    vocab = train_wordpiece(word_counts(tok, train_text), vocab_size=cfg.vocab_size,
+                            min_frequency=cfg.min_frequency, special_tokens=SPECIAL_TOKENS,
+                            progress=progress)
+    tok.model = models.WordPiece({t: i for i, t in enumerate(vocab)}, unk_token="[UNK]",
+                                 continuing_subword_prefix=CONTINUING_PREFIX, max_input_chars_per_word=100)
+    cls_id, sep_id = tok.token_to_id("[CLS]"), tok.token_to_id("[SEP]")
+    tok.post_processor = processors.TemplateProcessing(
+        single="[CLS] $A [SEP]", pair="[CLS] $A [SEP] $B:1 [SEP]:1",
+        special_tokens=[("[CLS]", cls_id), ("[SEP]", sep_id)],
+    )
+    fast = PreTrainedTokenizerFast(
+        tokenizer_object=tok, unk_token="[UNK]", pad_token="[PAD]", cls_token="[CLS]",
+        sep_token="[SEP]", mask_token="[MASK]", model_max_length=512,
+    )
+    # pass 3: the held-out tagsets (every training one when none is held out), in batches
+    measured = {_HELDOUT} if n_heldout else {_TRAIN, _UNSAMPLED}
+    total, by_source = _Measure(fast), {}
+    batch: list[tuple[str, str]] = []
+
+    def flush():
+        texts = [t for t, _ in batch]
+        enc = fast(texts, add_special_tokens=True, verbose=False)["input_ids"]
+        total.add(enc)
+        if len(held_sources) > 1:
+            for src in sorted({s for _, s in batch}):
+                by_source.setdefault(src, _Measure(fast)).add([e for e, (_, s) in zip(enc, batch) if s == src])
+        batch.clear()
+
+    for _, ts, src in _iter_rows(tagsets_path, lambda r: r < len(kinds) and kinds[r] in measured,
+                                 batch_rows=batch_rows):
+        batch.append((serialize(ts, sort=True), src))
+        if len(batch) >= 4096:
+            flush()
+    if batch:
+        flush()
+    report = {"vocab_size": tok.get_vocab_size(), "train_tagsets": used,
+              "heldout_tagsets": n_heldout, **total.result()}
+    report["measured_on"] = "heldout" if n_heldout else "train (no held-out tagsets)"
+    if used < n_train:
+        report["train_tagsets_sampled_from"] = n_train
+    if len(held_sources) > 1:  # a corpus of several sources: each measured on its own
+        report["per_source"] = {src: {k: v for k, v in m.result().items()
+                                      if k in ("unk_rate", "mean_tokens_per_tagset", "p95_tokens")}
+                                for src, m in sorted(by_source.items())}
+    with atomic_path(out_dir, is_dir=True, kind="tokenizer", overwrite=overwrite) as tmp:
+        fast.save_pretrained(str(tmp))
+        write_portable_tokenizer(tmp)
+        (tmp / "tagbert_tokenizer.json").write_text(json.dumps({"config": cfg.__dict__, "report": report}, indent=2))
+    report["output"] = str(out_dir)
+    return report
+
+
+class _Measure:
+    """:func:`measure` over batches of token ids: lengths are kept (4 bytes a tagset), the ids
+    are not."""
+
+    def __init__(self, tokenizer):
+        from array import array
+
+        self.unk, self.lengths, self.unks, self.with_unk = tokenizer.unk_token_id, array("I"), 0, 0
+
+    def add(self, enc: list[list[int]]) -> None:
+        unk = self.unk
+        self.lengths.extend(len(ids) for ids in enc)
+        self.unks += sum(ids.count(unk) for ids in enc)
+        self.with_unk += sum(1 for ids in enc if unk in ids)
+
+    def result(self) -> dict:
+        lengths = self.lengths
+        content = sum(lengths) - 2 * len(lengths)
+        lengths_sorted = sorted(lengths)
+        pct = lambda q: lengths_sorted[min(len(lengths_sorted) - 1, int(q * len(lengths_sorted)))]
+        return {
+            "unk_rate": self.unks / max(content, 1),
+            "tagsets_with_unk": self.with_unk / max(len(lengths), 1),
+            "mean_tokens_per_tagset": sum(lengths) / max(len(lengths), 1),
+            "p50_tokens": pct(0.5), "p95_tokens": pct(0.95), "p99_tokens": pct(0.99), "max_tokens": lengths_sorted[-1],
+        }
+
+
+def measure(tokenizer, texts: list[str]) -> dict:
+    """[UNK] rate (share of non-special tokens that are [UNK]) and tokens per tagset (with
+    [CLS]/[SEP]), so sequence-length settings can be chosen from data."""
+    m = _Measure(tokenizer)
+    m.add(tokenizer(texts, add_special_tokens=True, verbose=False)["input_ids"])
+    return m.result()
+
+
+# what SDTagNet's data loader reads from a tokenizer call (transformers 5 returns no token_type_ids
+# unless asked)
+MODEL_INPUT_NAMES = ["input_ids", "token_type_ids", "attention_mask"]
+# keys transformers 5 writes into tokenizer_config.json for itself; 4.46 passes them on as arguments
+_NEW_TOKENIZER_KEYS = ("backend", "is_local", "local_files_only")
+
+
+def write_portable_tokenizer(folder: str | Path) -> None:
+    """Make a saved tokenizer folder load with ``AutoTokenizer`` under transformers 4.46 as under
+    5.x (a generic fast tokenizer of ``tokenizer.json``, which both know), return
+    ``token_type_ids`` as a BERT tokenizer does, and read SDTagNet's text. Idempotent."""
+    p = Path(folder)
+    cfg_path, tok_path = p / "tokenizer_config.json", p / "tokenizer.json"
+    cfg = json.loads(cfg_path.read_text(encoding="utf-8"))
+    for key in _NEW_TOKENIZER_KEYS:
+        cfg.pop(key, None)
+    cfg["tokenizer_class"] = "PreTrainedTokenizerFast"
+    cfg["model_input_names"] = list(MODEL_INPUT_NAMES)
+    # each file replaced whole (old or new, never half: a checkpoint is rewritten after it is saved)
+    write_text(cfg_path, json.dumps(cfg, indent=2, ensure_ascii=False) + "\n")
+    tok = json.loads(tok_path.read_text(encoding="utf-8"))
+    new = with_sdtagnet_text(tok)
+    if new is not tok:
+        write_text(tok_path, json.dumps(new, indent=2, ensure_ascii=False))
+
+
+def load_tokenizer(path: str | Path):
+    from transformers import AutoTokenizer
+
+    p = Path(path)
+    if not (p / "tokenizer.json").is_file():
+        raise InputError(f"{p}: not a tokenizer folder (no tokenizer.json); run 'tagbert tokenizer' first")
+    return AutoTokenizer.from_pretrained(str(p))

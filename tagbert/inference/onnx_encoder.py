@@ -1,0 +1,186 @@
+"""Inference without torch: a model folder's ONNX graph under ONNX Runtime, tokenised by the
+``tokenizers`` library on the folder's own ``tokenizer.json``.
+
+``tagbert embed``, ``probes``, ``neighbors`` and ``index`` run on it (``--backend torch`` runs
+sentence-transformers instead and gives the same numbers). Importing this module loads neither
+torch nor transformers: a CLI call costs the imports of ``tokenizers``, ``onnxruntime`` and numpy.
+
+The graph (``tagbert export``'s: ``input_ids, attention_mask -> embedding``, the [CLS] vector) is
+built once per set of weights, checked against PyTorch, and kept:
+
+* in the folder's ``onnx/`` when it ships one (tagbert-base does), or else
+* in the cache, ``$TAGBERT_CACHE/onnx/<digest>/`` (``~/.cache/tagbert`` by default).
+
+Either way ``tagbert_onnx.json`` beside the graph records the sha256 of the weights and model
+config it was built from (:func:`weights_digest`), and a graph whose digest differs from the
+folder's is never used, so an edited or retrained folder gets a new graph. Building needs torch;
+using a built graph does not.
+
+Only folders with [CLS] pooling (every folder tagbert writes) have an ONNX graph; any other folder
+(a plain Hugging Face BERT, mean pooling) is embedded with sentence-transformers.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputError
+
+GRAPH_DIR = "onnx"
+GRAPH = "model.onnx"
+META = "tagbert_onnx.json"
+# the largest |ONNX - PyTorch| a graph may show on the check tagsets (float32 kernels differ ~1e-6)
+MAX_ABS_DIFF = 1e-4
+
+
+def max_seq_length(folder: Path) -> int:
+    """The folder's maximum tokens per tagset: ``sentence_bert_config.json`` (tagbert's folders),
+    else the tokenizer's ``model_max_length`` (sentence-transformers 6 layout)."""
+    for name, key in (("sentence_bert_config.json", "max_seq_length"), ("tokenizer_config.json", "model_max_length")):
+        try:
+            value = json.loads((folder / name).read_text(encoding="utf-8")).get(key)
+        except (OSError, ValueError):
+            continue
+        if isinstance(value, int) and 0 < value < 1_000_000:
+            return value
+    raise InputError(f"{folder}: no maximum sequence length (sentence_bert_config.json or tokenizer_config.json)")
+
+
+def has_cls_pooling(folder: Path) -> bool:
+    """Whether the folder is a Transformer + [CLS] pooling sentence-transformers folder."""
+    try:
+        modules = json.loads((folder / "modules.json").read_text(encoding="utf-8"))
+        pooling = next(m for m in modules if m["type"].rsplit(".", 1)[-1] == "Pooling")
+        cfg = json.loads((folder / pooling["path"] / "config.json").read_text(encoding="utf-8"))
+    except (OSError, ValueError, KeyError, StopIteration, TypeError):
+        return False
+    if len(modules) != 2:
+        return False
+    return cfg.get("pooling_mode") == "cls" or cfg.get("pooling_mode_cls_token") is True
+
+
+def weights_digest(folder: Path) -> str:
+    """sha256 of what the graph is made of: the model config and the weights."""
+    h = hashlib.sha256()
+    for name in ("config.json", "model.safetensors"):
+        h.update(name.encode() + b"\0")
+        with open(folder / name, "rb") as f:
+            for block in iter(lambda: f.read(1 << 20), b""):
+                h.update(block)
+    return h.hexdigest()
+
+
+def _cache_root() -> Path:
+    from ..io import cache_dir
+
+    return cache_dir() / "onnx"
+
+
+def _graph_if_current(graph_dir: Path, digest: str) -> Path | None:
+    try:
+        meta = json.loads((graph_dir / META).read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    graph = graph_dir / GRAPH
+    return graph if meta.get("weights_sha256") == digest and graph.is_file() else None
+
+
+def find_graph(folder: Path, digest: str | None = None) -> Path | None:
+    """The current ONNX graph of a model folder (its own ``onnx/``, then the cache), or None."""
+    digest = digest or weights_digest(folder)
+    return _graph_if_current(folder / GRAPH_DIR, digest) or _graph_if_current(_cache_root() / digest[:32], digest)
+
+
+def build_graph(folder: Path, dest: Path, *, digest: str | None = None, overwrite: bool = False) -> Path:
+    """Export the folder's graph into the folder ``dest`` (atomically; an existing ``dest`` only
+    when it is a graph folder or ``overwrite``), check it against PyTorch and record the weights'
+    digest; returns the graph's path."""
+    from .export import export_onnx
+    from ..io import atomic_path
+
+    digest = digest or weights_digest(folder)
+    with atomic_path(dest, is_dir=True, kind="onnx", overwrite=overwrite) as tmp:
+        report = export_onnx(folder, tmp / GRAPH)
+        if report["max_abs_diff"] > MAX_ABS_DIFF:
+            raise InputError(f"{folder}: the ONNX graph differs from PyTorch by {report['max_abs_diff']:.2e} "
+                             f"(more than {MAX_ABS_DIFF:g}); use --backend torch")
+        (tmp / META).write_text(json.dumps({"weights_sha256": digest, "max_abs_diff": report["max_abs_diff"]},
+                                           indent=2) + "\n", encoding="utf-8")
+    return dest / GRAPH
+
+
+def graph_for(folder: Path) -> Path:
+    """The folder's current ONNX graph, built into the cache on first use."""
+    digest = weights_digest(folder)
+    found = find_graph(folder, digest)
+    if found is not None:
+        return found
+    dest = _cache_root() / digest[:32]
+    graph = build_graph(folder, dest, digest=digest, overwrite=True)  # the cache is ours
+    if sys.stderr.isatty():  # a person waited for it; scripts and pipes get their output alone
+        print(f"[tagbert] built the ONNX graph of {folder} once; kept in {dest}", file=sys.stderr)
+    return graph
+
+
+def load_tokenizer_json(folder: Path):
+    """The folder's ``tokenizer.json`` as a ``tokenizers.Tokenizer`` with no truncation or padding."""
+    from tokenizers import Tokenizer
+
+    try:
+        tok = Tokenizer.from_file(str(folder / "tokenizer.json"))
+    except Exception as e:  # the library raises a bare Exception for unreadable files
+        raise InputError(f"{folder}: cannot read tokenizer.json ({' '.join(str(e).split())[:200]})") from None
+    tok.no_truncation()
+    tok.no_padding()
+    return tok
+
+
+class OnnxEncoder:
+    """``encode(texts) -> (n, dim) float32``: the same vectors as
+    ``SentenceTransformer(folder).encode(texts)`` (tests/test_embed.py checks cosine >= 0.9999)."""
+
+    def __init__(self, folder: str | Path, *, threads: int | None = None):
+        import onnxruntime as ort
+
+        self.folder = Path(folder)
+        self.max_length = max_seq_length(self.folder)
+        self.tokenizer = load_tokenizer_json(self.folder)
+        self.tokenizer.enable_truncation(self.max_length)
+        self.pad_id = self.tokenizer.token_to_id("[PAD]") or 0
+        self.graph = graph_for(self.folder)
+        opts = ort.SessionOptions()
+        if threads:
+            opts.intra_op_num_threads = threads
+        opts.log_severity_level = 3
+        self.session = ort.InferenceSession(str(self.graph), opts, providers=["CPUExecutionProvider"])
+        self.dimension = int(self.session.get_outputs()[0].shape[-1])
+
+    def _run(self, encodings) -> np.ndarray:
+        width = max(len(e.ids) for e in encodings)
+        ids = np.full((len(encodings), width), self.pad_id, dtype=np.int64)
+        mask = np.zeros((len(encodings), width), dtype=np.int64)
+        for row, e in enumerate(encodings):
+            ids[row, :len(e.ids)] = e.ids
+            mask[row, :len(e.ids)] = 1
+        return self.session.run(["embedding"], {"input_ids": ids, "attention_mask": mask})[0]
+
+    def encode(self, texts: list[str], *, batch_size: int = 256, progress: bool = False) -> np.ndarray:
+        out = np.zeros((len(texts), self.dimension), dtype=np.float32)
+        if not texts:
+            return out
+        encodings = self.tokenizer.encode_batch(list(texts))
+        order = sorted(range(len(texts)), key=lambda i: len(encodings[i].ids))  # little padding per batch
+        starts = range(0, len(order), batch_size)
+        if progress:
+            from tqdm.auto import tqdm
+
+            starts = tqdm(starts, desc="embedding", unit="batch")
+        for s in starts:
+            rows = order[s:s + batch_size]
+            out[rows] = self._run([encodings[i] for i in rows])
+        return out
+
