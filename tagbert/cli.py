@@ -245,7 +245,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("tagsets", help="tagsets Parquet from 'tagbert extract'")
     p.add_argument("-o", "--output", required=True, help="output folder (AutoTokenizer-loadable)")
     p.add_argument("--vocab-size", type=int, default=None, help="overrides tokenizer.vocab_size")
-    p.add_argument("--whole-tags", choices=("none", "numbers", "all"), default=None,
+    p.add_argument("--whole-tags", choices=("none", "numbers", "classes", "all"), default=None,
                    help="overrides tokenizer.whole_tags: which tags are single words (numbers: lanes=2, oneway=yes)")
     p.add_argument("--overwrite", action="store_true",
                    help="replace the output folder even if it is not a previous output of this command")
@@ -303,7 +303,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--run", default="runs/quickstart", help="run folder with tagsets.parquet and pairs/")
     p.add_argument("--suites", default=None,
                    help="comma-separated subset of sensitivity,retrieval,neighbors,linear_probes,"
-                        "generalisation,class_separation,figures")
+                        "generalisation,class_separation,poi_retrieval,figures")
     p.add_argument("--max-bases", type=int, default=3000, help="run tagsets sampled as bases for the edit probes")
     p.add_argument("--k", type=int, default=10, help="neighbors / retrieval cut-off")
     p.add_argument("--panel", default=None, help="heat-map panel file (default benchmarks/panels/heatmap.txt)")

@@ -27,6 +27,7 @@ from .tags import Tagset
 
 DEFAULT_LIST = "irrelevant_keys.txt"
 FAMILY_FILE = "irrelevant/families.json"
+CLASS_KEY_FILE = "class_keys.txt"
 COINED_FAMILY = "coined_imports"
 """The family of the invented import databases (tagbert.synth.coined), beside the list's own."""
 _MEMO_KEYS = 1 << 18  # OSM has about 100k distinct keys in use; a bound all the same
@@ -122,6 +123,15 @@ def family_names(coined_imports: bool = False) -> list[str]:
     """The names a config may give as a family (with ``coined_imports``: the invented import
     databases' family, :data:`COINED_FAMILY`, too)."""
     return list(_families()) + ([COINED_FAMILY] if coined_imports else [])
+
+
+@lru_cache(maxsize=1)
+def class_keys() -> tuple[str, ...]:
+    """The keys whose word value says what a feature is (``shop``, ``amenity``, ``cuisine``,
+    ``landuse``, ``surface`` ...; not ``highway``), in the order of ``resources/class_keys.txt``.
+    ``tokenizer.whole_tags: classes`` keeps their tags whole; ``pairs.class_negatives`` edits them."""
+    text = resources.files("tagbert.resources").joinpath(CLASS_KEY_FILE).read_text(encoding="utf-8")
+    return tuple(k for k in (line.split("#", 1)[0].strip() for line in text.splitlines()) if k)
 
 
 @dataclass(frozen=True)

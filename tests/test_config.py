@@ -11,7 +11,7 @@ CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 
 
 @pytest.mark.parametrize("cls, kwargs, message", [
-    (TokenizerConfig, {"whole_tags": "some"}, "tokenizer.whole_tags: must be one of 'none', 'numbers', 'all'"),
+    (TokenizerConfig, {"whole_tags": "some"}, "tokenizer.whole_tags: must be one of 'none', 'numbers', 'classes', 'all'"),
     (PairsConfig, {"numeric_neighbors": 1.5}, r"pairs.numeric_neighbors: must be in \[0, 1\], got 1.5"),
     (PairsConfig, {"shard_rows": 0}, "pairs.shard_rows: must be at least 1, got 0"),
     (PairsConfig, {"max_names": 0}, "pairs.max_names: must be at least 1, got 0"),

@@ -224,3 +224,36 @@ def test_numeric_neighbors_edit_lanes_by_one():
     assert lanes and set(lanes) <= {"1", "3"}
     _, values = _one_edit_keys(PairsConfig(numeric_neighbors=0.0), anchor)
     assert {v for k, v in values if k == "lanes"} == {"1"}  # the only other value seen with lanes
+
+
+def test_class_negatives_change_one_class_value_under_a_brand():
+    """pairs.class_negatives: the negative is the anchor with one class value changed (shop=outdoor
+    -> another shop value seen) and nothing else; class_negative_brand puts a generated brand on
+    the anchor first, which the negative keeps. Off, sample_group draws exactly as before."""
+    from tagbert.synth.irrelevant import IrrelevantTagGenerator
+    from tagbert.data.pair_sampling import PairSampler
+
+    members = ["shop=outdoor;wheelchair=yes", "shop=furniture", "shop=books", "amenity=pharmacy",
+               "amenity=bar;outdoor_seating=yes", "highway=residential;lanes=2;surface=asphalt",
+               "highway=service;surface=gravel"]
+    groups, _ = group_tagsets([(parse(t), 1) for t in members], M)
+    gen = IrrelevantTagGenerator(M)
+    cfg = PairsConfig(hard_negatives=True, class_negatives=1.0, class_negative_brand=1.0)
+    s = PairSampler(groups, M, cfg, {}, set(), gen)
+    cols = s.rows()
+    assert len(cols["anchor"]) == len(groups) * cfg.pairs_per_group
+    for a, n in zip(cols["anchor"], cols["negative"]):
+        a, n = parse(a), parse(n)
+        changed = [k for k in a if n.get(k) != a[k]]
+        assert len(changed) == 1 and set(a) == set(n), (a, n)   # one value changed, no tag added or removed
+        assert changed[0] in ("shop", "amenity", "surface")        # a class key, never lanes or highway
+        assert "brand" in a and a["brand"] == n["brand"]            # the brand is on both sides
+    # class_negative_brand 0: bare anchors stay bare
+    bare = PairSampler(groups, M, PairsConfig(hard_negatives=True, class_negatives=1.0), {}, set(), gen).rows()
+    assert not any("brand" in parse(a) for a in bare["anchor"])
+    # off: the same rows as a sampler without the options
+    off = PairsConfig(hard_negatives=True)
+    assert (PairSampler(groups, M, off, {}, set(), gen).rows()
+            == PairSampler(groups, M, PairsConfig(hard_negatives=True, class_negative_brand=1.0), {}, set(), gen).rows())
+    with pytest.raises(ConfigError, match="pairs.class_negatives"):
+        PairsConfig(class_negatives=1.5)

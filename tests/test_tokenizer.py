@@ -5,7 +5,9 @@ import pytest
 
 from tagbert.config import TokenizerConfig
 from tagbert.errors import ConfigError, InputError
-from tagbert.data.tokenizer import SPECIAL_TOKENS, build_tokenizer_model, load_tokenizer, train_tokenizer
+from tagbert.tags import serialize
+from tagbert.data.tokenizer import (SPECIAL_TOKENS, build_tokenizer_model, class_tag_tokens, load_tokenizer,
+                                    train_tokenizer, unique_tagsets_with_sources)
 from tagbert.data.wordpiece import train_wordpiece, word_counts
 
 from ._data import bundled_tagsets
@@ -45,6 +47,35 @@ def test_numbers_tokenizer_has_whole_number_tags_and_spells_unseen_ones(tmp_path
     unseen = tok.tokenize("lanes=97")  # a number never seen with its key: key plus pieces, no [UNK]
     assert unseen[0] == "lanes=" and "[UNK]" not in unseen and len(unseen) >= 2
     assert json.loads((out / "tagbert_tokenizer.json").read_text())["config"]["whole_tags"] == "numbers"
+
+
+def test_classes_pre_tokenizer_binds_class_values_only():
+    text = ("highway=primary;lanes=2;amenity=restaurant;cuisine=thai;name=Thai Palace;surface=paving_stones;"
+            "shop=books;cuisine=pizza\\;burger;craft=x y")
+    pieces = [p for p, _ in build_tokenizer_model("classes").pre_tokenizer.pre_tokenize_str(text)]
+    assert pieces == ["highway=", "primary", ";", "lanes=2", ";", "amenity=restaurant", ";", "cuisine=thai", ";",
+                      "name=", "Thai", "Palace", ";", "surface=paving_stones", ";", "shop=books", ";",
+                      "cuisine=", "pizza", "\\", ";", "burger", ";", "craft=", "x", "y"]
+
+
+def test_classes_tokenizer_has_whole_class_tags(tmp_path, bundled_tagsets_path):
+    out = tmp_path / "tok"
+    train_tokenizer(bundled_tagsets_path, out, TokenizerConfig(vocab_size=3000, whole_tags="classes"))
+    tok = load_tokenizer(out)
+    assert tok.tokenize("amenity=parking;lanes=2;highway=primary") == ["amenity=parking", ";", "lanes=2", ";",
+                                                                       "highway=", "primary"]
+    vocab = tok.get_vocab()
+    assert len(vocab) <= 3000
+    counts = {"shop=books": 25, "amenity=bar": 20, "cuisine=thai": 19, "name=x": 99, "lanes=2": 99,
+              "highway=primary": 99}
+    assert class_tag_tokens(counts, 20) == ["shop=books", "amenity=bar"]   # class keys only, not highway
+    texts = [serialize(ts) for ts in unique_tagsets_with_sources(bundled_tagsets_path)[0]]
+    frequent = class_tag_tokens(word_counts(build_tokenizer_model("classes"), texts), 40)
+    assert len(frequent) > 20 and all(w in vocab for w in frequent)   # 95% of the texts train it
+    unseen = tok.tokenize("shop=zzyzxq")  # a value never seen: key plus pieces, no [UNK]
+    assert unseen[0] == "shop=" and "[UNK]" not in unseen and len(unseen) >= 2
+    with pytest.raises(ConfigError, match="tokenizer.whole_tags"):
+        TokenizerConfig(whole_tags="words")
 
 
 def test_report_measures_heldout_unk_rate_and_length(trained):

@@ -61,7 +61,8 @@ class TokenizerConfig(_Checked):
     rules = {"vocab_size": (lambda v: v >= MIN_VOCAB_SIZE,
                             f"must be at least {MIN_VOCAB_SIZE} (5 special tokens and 50 more)"),
              "min_frequency": _AT_LEAST_0, "heldout_fraction": _FRACTION_BELOW_1,
-             "whole_tags": _one_of("none", "numbers", "all"), "max_texts": _AT_LEAST_1}
+             "whole_tags": _one_of("none", "numbers", "classes", "all"), "max_texts": _AT_LEAST_1,
+             "class_tag_min_count": _AT_LEAST_1}
 
     vocab_size: int = 8000
     """WordPiece vocabulary size. OSM tag text is a small language: ~8k covers keys, common
@@ -76,7 +77,14 @@ class TokenizerConfig(_Checked):
     separate words, and a value token like ``2`` means the same after any key), ``numbers``
     (tags whose value is a number or yes/no: ``lanes=2``, ``maxspeed=50``, ``oneway=yes``; word
     values such as ``highway=primary`` stay split) or ``all`` (every tag whose value has no
-    whitespace). A rarer whole tag is the key plus ``##`` pieces of its value."""
+    whitespace). A rarer whole tag is the key plus ``##`` pieces of its value. ``classes``: as
+    ``numbers``, and also the tags of the keys that say what a feature is
+    (:func:`tagbert.relevance.class_keys`: ``amenity=pharmacy``, ``cuisine=thai``, ``surface=grass``),
+    whose values collapse when spelt as shared word pieces (issue 26)."""
+    class_tag_min_count: int = 20
+    """With ``whole_tags: classes``: a class tag (``cuisine=thai``) seen this often in the training
+    text is a vocabulary token even where the WordPiece merges stop short of it (they favour rare
+    pairs); the vocabulary stays at ``vocab_size`` in all. Other modes ignore it."""
     max_texts: int = 1_000_000
     """At most this many unique tagsets train the tokenizer: above it, a fixed sample chosen by
     a hash of each tagset (independent of the input's order). Bounds memory and time at planet
@@ -92,6 +100,7 @@ class PairsConfig(_Checked):
              "generated_irrelevant": _FRACTION, "anchor_irrelevant": _FRACTION, "generated_max_tags": _AT_LEAST_1,
              "swap_names": _FRACTION,
              "focus_keys_weight": _POSITIVE, "numeric_neighbors": _FRACTION,
+             "class_negatives": _FRACTION, "class_negative_brand": _FRACTION,
              "shard_rows": _AT_LEAST_1, "row_group_rows": _AT_LEAST_1, "max_donors": _AT_LEAST_1, "max_relevant_tags": _AT_LEAST_1,
              "max_values_per_key": _AT_LEAST_1, "max_names": _AT_LEAST_1}
 
@@ -132,6 +141,17 @@ class PairsConfig(_Checked):
     """Probability that a numeric value (``lanes=2``, ``maxspeed=50``, ``30 mph``) is edited to a
     neighboring number (3, 60, 40 mph) rather than to another value seen with the key, so the
     model learns to read numbers instead of memorising values."""
+    class_negatives: float = 0.0
+    """Probability that a row's hard negative is a *class negative*: the anchor with the value of
+    one of its class keys (:func:`tagbert.relevance.class_keys`: ``shop``, ``amenity``, ``cuisine``,
+    ``landuse``, ``surface`` ...) changed to another value seen with that key and nothing else
+    (the one-edit negative when the anchor has none). Two values of one key otherwise seldom meet
+    with nothing else to tell them apart, and they collapse (issue 26). 0: off (the pairs are as
+    before, byte for byte)."""
+    class_negative_brand: float = 0.0
+    """With ``class_negatives``: probability that the anchor of a class negative first gets a
+    generated brand bundle (``brand``, ``name``, ``brand:wikidata`` ...), which the negative shares:
+    the same brand retagged from ``shop=outdoor`` to ``shop=furniture`` must move the embedding."""
     shard_rows: int = 500_000
     """Pair rows per Parquet shard (``train-00000.parquet``, ...)."""
     row_group_rows: int = 65_536

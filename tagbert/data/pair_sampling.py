@@ -10,7 +10,7 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
 from ..config import PairsConfig
-from ..relevance import KeyMatcher
+from ..relevance import KeyMatcher, class_keys
 from ..runs import NO_GROUP
 from ..tags import Tagset, serialize
 from .grouping import Group
@@ -27,6 +27,8 @@ FOCUS_KEYS = frozenset({
     "amenity", "shop", "cuisine", "vending", "tourism", "leisure", "building", "landuse", "natural",
     "office", "craft", "healthcare", "sport", "barrier", "power", "man_made", "public_transport",
 })
+# the keys a class negative (``pairs.class_negatives``) edits: those that say what a feature is
+CLASS_KEYS = frozenset(class_keys())
 _NUMBER = re.compile(r"^(-?\d+(?:\.\d+)?)(\s*(?:mph|km/h|knots|m|ft|t|%))?$")
 
 
@@ -178,9 +180,39 @@ class PairSampler:
                 return Tagset.from_valid_pairs(list(anchor.pairs) + [(k, v)])
         return None
 
-    def hard_negative(self, anchor: Tagset) -> tuple[Tagset, int] | None:
+    def class_edit(self, anchor: Tagset) -> Tagset | None:
+        """The anchor with the value of one of its :data:`CLASS_KEYS` tags (``shop``, ``amenity``,
+        ``cuisine``, ``landuse``, ``surface`` ...) changed to another value seen with that key, and
+        nothing else: ``shop=outdoor`` -> ``shop=furniture``, brand and name kept. None when the
+        anchor has no such tag with another value seen."""
+        keys = [k for k, _ in anchor.pairs if k in CLASS_KEYS and k in self.values]
+        if not keys:
+            return None
+        k = self.rng.choice(keys)
+        v = self.values[k].draw(self.rng, exclude=anchor[k])
+        if v is None:
+            return None
+        return Tagset.from_valid_pairs([(kk, v if kk == k else vv) for kk, vv in anchor.pairs])
+
+    def class_anchor(self, anchor: Tagset) -> Tagset:
+        """With probability ``class_negative_brand``, the anchor with a generated brand bundle
+        (``brand``, usually ``name`` and ``brand:wikidata``) added, so that a class negative also
+        differs from it by one class value under a brand."""
+        gen = self.generator
+        if (not self.cfg.class_negative_brand or gen is None or "brand" not in gen.families
+                or self.rng.random() >= self.cfg.class_negative_brand):
+            return anchor
+        tags = dict(anchor.pairs)
+        for k, v in gen.family_tags("brand", self.rng, tags):
+            tags.setdefault(k, v)
+        return Tagset(list(tags.items()))
+
+    def hard_negative(self, anchor: Tagset, edit=None) -> tuple[Tagset, int] | None:
+        """A one-edit negative of ``anchor`` (``edit``: :meth:`one_edit`, or :meth:`class_edit`) and
+        its group id, never a group of the other split; None when no edit is possible."""
+        edit = edit or self.one_edit
         for _ in range(4):
-            neg = self.one_edit(anchor)
+            neg = edit(anchor)
             if neg is None:
                 return None
             gid = self.known_groups.get(self.matcher.relevant_subset(neg).canonical, NO_GROUP)
@@ -201,7 +233,14 @@ class PairSampler:
         for _ in range(cfg.pairs_per_group):
             a, p = self.positive_pair(g)
             if cfg.hard_negatives:
-                hn = self.hard_negative(a)
+                hn = None
+                if cfg.class_negatives and rng.random() < cfg.class_negatives:  # no draw when off: same bytes
+                    ca = self.class_anchor(a)
+                    hn = self.hard_negative(ca, self.class_edit)
+                    if hn is not None:
+                        a = ca
+                if hn is None:
+                    hn = self.hard_negative(a)
                 if hn is None:
                     continue  # no edit possible (a single tag with a single value seen)
                 cols["negative"].append(serialize(hn[0], rng=rng))

@@ -33,11 +33,14 @@ from __future__ import annotations
 
 import json
 import random
+import re
+from collections.abc import Mapping
 from pathlib import Path
 
 from ..config import TokenizerConfig
 from ..errors import InputError
 from ..io import atomic_path, write_text
+from ..relevance import class_keys
 from ..splits import in_share
 from ..tags import serialize
 from .wordpiece import CONTINUING_PREFIX, train_wordpiece, word_counts
@@ -54,6 +57,24 @@ WHOLE_TAG_PATTERN = r"(?:^|(?<=;))[^=;\s]+=[^;\s]+(?=;|$)|" + PRE_TOKEN_PATTERN
 # key. Word values (``highway=primary``) keep the key and value tokens they share with other tags.
 NUMERIC_TAG_PATTERN = r"(?:^|(?<=;))[^=;\s]+=(?:-?\d+(?:\.\d+)?|yes|no)(?=;|$)|" + PRE_TOKEN_PATTERN
 _PATTERNS = {"none": PRE_TOKEN_PATTERN, "numbers": NUMERIC_TAG_PATTERN, "all": WHOLE_TAG_PATTERN}
+# with ``tokenizer.whole_tags: classes``: as ``numbers``, and also every tag of a class key
+# (:func:`tagbert.relevance.class_keys`) whose value has no whitespace and no escape
+# (``amenity=pharmacy``; not ``cuisine=pizza\;burger``): frequent ones become single tokens, rarer
+# ones the ``key=`` piece plus ``##`` pieces. Spelt as shared word pieces (``th`` ``##ai``), two
+# values of one key collapse (issue 26).
+_CLASS_TAG = r"(?:{keys})=[^;\s\\]+"
+
+
+def class_tag_word(keys=None) -> re.Pattern:
+    """A whole class tag (``amenity=pharmacy``) as one pre-tokenised word."""
+    return re.compile(_CLASS_TAG.format(keys="|".join(map(re.escape, keys or class_keys()))))
+
+
+def pre_token_pattern(whole_tags: str = "none") -> str:
+    """The pre-tokeniser's split pattern for a ``tokenizer.whole_tags`` mode."""
+    if whole_tags == "classes":
+        return r"(?:^|(?<=;))" + class_tag_word().pattern + r"(?=;|$)|" + NUMERIC_TAG_PATTERN
+    return _PATTERNS[whole_tags]
 # SDTagNet writes an element's tags as ``key: value, key: value, `` (always with the trailing
 # ``, ``). These normaliser steps, applied only to a text that ends in ``, `` (a tagbert text never
 # does: values are stripped), rewrite it as the ``key=value;key=value`` text tagbert's ``serialize``
@@ -78,14 +99,14 @@ SPECIAL_TOKENS = ["[PAD]", "[UNK]", "[CLS]", "[SEP]", "[MASK]"]
 
 def build_tokenizer_model(whole_tags: str = "none"):
     """An untrained WordPiece pipeline with tagbert's normaliser and pre-tokeniser
-    (``whole_tags``: ``none``, ``numbers`` or ``all``; see ``TokenizerConfig.whole_tags``)."""
+    (``whole_tags``: ``none``, ``numbers``, ``classes`` or ``all``; see ``TokenizerConfig.whole_tags``)."""
     from tokenizers import Regex, Tokenizer, decoders, models, normalizers, pre_tokenizers
 
     tok = Tokenizer(models.WordPiece(unk_token="[UNK]", max_input_chars_per_word=100))
     tok.normalizer = normalizers.Sequence([normalizers.NFC(), normalizers.Lowercase()]
                                           + [normalizers.Replace(Regex(p), c) for p, c in SDTAGNET_STEPS])
     tok.pre_tokenizer = pre_tokenizers.Sequence(
-        [pre_tokenizers.Split(Regex(_PATTERNS[whole_tags]), "isolated"), pre_tokenizers.WhitespaceSplit()]
+        [pre_tokenizers.Split(Regex(pre_token_pattern(whole_tags)), "isolated"), pre_tokenizers.WhitespaceSplit()]
     )
     tok.decoder = decoders.WordPiece(prefix="##")
     return tok
@@ -226,9 +247,14 @@ def train_tokenizer(tagsets_path: str | Path, out_dir: str | Path, cfg: Tokenize
     train_text = (serialize(ts, rng=rng) for _, ts, _ in _iter_rows(
         tagsets_path, lambda r: kinds[r] == _TRAIN if r < len(kinds) else False, batch_rows=batch_rows))
     tok = build_tokenizer_model(cfg.whole_tags)
-    vocab = train_wordpiece(word_counts(tok, train_text), vocab_size=cfg.vocab_size,
+    counts = word_counts(tok, train_text)
+    whole = class_tag_tokens(counts, cfg.class_tag_min_count) if cfg.whole_tags == "classes" else []
+    vocab = train_wordpiece(counts, vocab_size=cfg.vocab_size - len(whole),
                             min_frequency=cfg.min_frequency, special_tokens=SPECIAL_TOKENS,
                             progress=progress)
+    if whole:  # every frequent class tag is a token, whether or not the merges reached it
+        learnt = set(vocab)
+        vocab += [w for w in whole if w not in learnt]
     tok.model = models.WordPiece({t: i for i, t in enumerate(vocab)}, unk_token="[UNK]",
                                  continuing_subword_prefix=CONTINUING_PREFIX, max_input_chars_per_word=100)
     cls_id, sep_id = tok.token_to_id("[CLS]"), tok.token_to_id("[SEP]")
@@ -304,6 +330,16 @@ class _Measure:
             "mean_tokens_per_tagset": sum(lengths) / max(len(lengths), 1),
             "p50_tokens": pct(0.5), "p95_tokens": pct(0.95), "p99_tokens": pct(0.99), "max_tokens": lengths_sorted[-1],
         }
+
+
+def class_tag_tokens(counts: Mapping[str, int], min_count: int) -> list[str]:
+    """The whole class tags (``amenity=pharmacy``: :func:`class_tag_word`) among the pre-tokenised
+    words ``counts`` that occur at least ``min_count`` times, most frequent first (ties by text).
+    WordPiece merges favour rare pairs and often stop short of a frequent whole tag
+    (``shop=b`` ``##ook`` ``##s``), so ``whole_tags: classes`` adds these to the vocabulary."""
+    word = class_tag_word()
+    words = [w for w, c in counts.items() if c >= min_count and word.fullmatch(w)]
+    return sorted(words, key=lambda w: (-counts[w], w))
 
 
 def measure(tokenizer, texts: list[str]) -> dict:

@@ -12,7 +12,7 @@ from ..errors import InputError
 from ..io import write_text
 from .data import load_run, real_part, run_matcher
 from .evaluators import (SUITES, ClassSeparation, Evaluator, Figures, Generalisation, LinearProbes, Neighbors,
-                         Retrieval, Sensitivity)
+                         PoiRetrieval, Retrieval, Sensitivity)
 from .figures import read_panel, slugs_for
 from ..inference.specs import CachedEmbed, EvalModel, resolve_models
 from .report import render_report, tables
@@ -48,6 +48,7 @@ def run_eval(model_specs: list[str], out_dir: str | Path, run_dir: str | Path = 
         "linear_probes": lambda: LinearProbes(data.tagsets, seed),
         "generalisation": lambda: Generalisation(run, full, matcher, seed=seed, max_bases=min(max_bases, 1500)),
         "class_separation": ClassSeparation,
+        "poi_retrieval": lambda: PoiRetrieval(run, matcher, seed=seed, k=k),
         "figures": lambda: Figures(read_panel(panel), data.tagsets, out, slugs_for([m.name for m in models])),
     }
     built: dict[str, Evaluator] = {s: make[s]() for s in dict.fromkeys(suites)}

@@ -25,6 +25,10 @@ Suites (in order of importance):
 * ``class_separation``: the bare tagsets of each word-valued key's values (``amenity=pharmacy``,
   ``amenity=bar``, ...) from the iD presets; mean pairwise cosine and the share of pairs above
   0.90 / 0.95, the most confused pairs in metrics.json (:mod:`tagbert.evaluation.class_separation`).
+* ``poi_retrieval``: chain, brand and operator tagsets of the run's held-out POI presets (``shop``,
+  ``amenity``, ``cuisine`` ...) with 1-10 generated irrelevant tags; queries retrieve the tagsets with
+  the same relevant tags among at least 5,000; MRR@10 and recall@10 per bucket of the query's
+  irrelevant-tag count (:mod:`tagbert.evaluation.poi_retrieval`).
 * ``figures``: cosine heat map on a fixed panel, 2-D PCA by primary key, training loss curve
   (:mod:`tagbert.evaluation.figures`).
 
@@ -44,10 +48,12 @@ from .generalisation import build_generalisation, generalisation_edits, generali
 from .linear_probes import linear_probe_scores
 from ..inference.specs import EvalModel
 from .neighbors import neighbor_scores
+from .poi_retrieval import BUCKETS, build_poi_retrieval, poi_retrieval_scores
 from .retrieval import build_retrieval, retrieval_scores
 from .sensitivity import build_edits, sensitivity_scores
 
-SUITES = ("sensitivity", "retrieval", "neighbors", "linear_probes", "generalisation", "class_separation", "figures")
+SUITES = ("sensitivity", "retrieval", "neighbors", "linear_probes", "generalisation", "class_separation",
+          "poi_retrieval", "figures")
 Row = tuple[str, str, float, str]   # (table title, row label, value, the table's note)
 
 
@@ -207,6 +213,36 @@ class ClassSeparation(Evaluator):
             label = f"{key} ({v['values']} values)"
             out.append(("class separation: mean pairwise cosine", label, v["mean_cos"], note))
             out.append(("class separation: share of pairs above 0.90", label, v["share_above_0.90"], note))
+        return out
+
+
+class PoiRetrieval(Evaluator):
+    """Chain tagsets of the run's held-out POI presets (no run tagsets: the presets and the
+    irrelevant-tag generator, with the run's held-out families excluded)."""
+
+    name = "poi_retrieval"
+
+    def __init__(self, run_dir: str | Path, matcher: KeyMatcher, *, seed: int = 0, k: int = 10):
+        super().__init__()
+        self.set, self.k = build_poi_retrieval(run_dir, matcher, seed=seed), k
+
+    def __call__(self, embed, model=None) -> dict:
+        return {"poi_retrieval": poi_retrieval_scores(embed, self.set, self.k)}
+
+    def rows(self, results: dict) -> list[Row]:
+        r = results.get("poi_retrieval")
+        if not r:
+            return []
+        note = (f"{r['all']['queries']} queries among {r['corpus']} chain/brand/operator tagsets of {r['presets']} "
+                f"held-out POI presets ({r['classes']} relevant tagsets); relevant = the other tagsets with the same "
+                "relevant tags; bucket = the query's number of irrelevant tags (tagbert/evaluation/poi_retrieval.py).")
+        out: list[Row] = []
+        for bucket in ("all", *(name for name, _, _ in BUCKETS)):
+            if bucket in r:
+                label = (f"{bucket} irrelevant tags (n={r[bucket]['queries']})" if bucket != "all"
+                         else f"all queries (n={r['all']['queries']})")
+                out.append((f"POI retrieval: mrr@{self.k}", label, r[bucket][f"mrr@{self.k}"], note))
+                out.append((f"POI retrieval: recall@{self.k}", label, r[bucket][f"recall@{self.k}"], note))
         return out
 
 
