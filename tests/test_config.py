@@ -81,3 +81,22 @@ def test_a_renamed_key_means_the_new_field_once_it_exists(tmp_path, monkeypatch)
     assert load_config(None, ["pairs.numeric_neighbours=0.5"]).pairs.numeric_neighbors == 0.5
     shipped = load_config(CONFIGS.parent / "tagbert/models/tagbert-base/pretrain_config.yaml")
     assert shipped.pairs.numeric_neighbors == 0.6
+
+
+def test_gpu_config_is_the_paper_shape_with_tagbert_base_choices():
+    """configs/gpu.yaml: the released script's shape (6 layers, batch 5120 in mini-batches of 1024,
+    4 epochs, fp16, 256 tokens) and otherwise tagbert-base's release config, so that a change to
+    base.yaml's data, tokenizer or loss choices cannot leave the GPU recipe behind unnoticed."""
+    from dataclasses import asdict
+
+    gpu, base = load_config(CONFIGS / "gpu.yaml"), load_config(CONFIGS / "base.yaml")
+    assert (gpu.model.num_layers, gpu.model.hidden_size, gpu.model.max_seq_length) == (6, 144, 256)
+    assert (gpu.train.batch_size, gpu.train.mini_batch_size, gpu.train.epochs, gpu.train.max_steps,
+            gpu.train.mixed_precision) == (5120, 1024, 4.0, -1, "fp16")
+    differ = {"data": {"out_dir"}, "pairs": {"pairs_per_group"}, "tokenizer": set(), "relevance": set(),
+              "model": {"num_layers"},
+              "train": {"batch_size", "mini_batch_size", "epochs", "max_steps", "warmup_ratio", "mixed_precision",
+                        "eval_steps", "eval_pairs", "save_steps", "save_total_limit", "logging_steps"}}
+    for section, allowed in differ.items():
+        a, b = asdict(getattr(gpu, section)), asdict(getattr(base, section))
+        assert {k for k in a if a[k] != b[k]} <= allowed, section
