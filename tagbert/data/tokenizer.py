@@ -65,9 +65,9 @@ _PATTERNS = {"none": PRE_TOKEN_PATTERN, "numbers": NUMERIC_TAG_PATTERN, "all": W
 _CLASS_TAG = r"(?:{keys})=[^;\s\\]+"
 
 
-def class_tag_word(keys=None) -> re.Pattern:
+def class_tag_word() -> re.Pattern:
     """A whole class tag (``amenity=pharmacy``) as one pre-tokenised word."""
-    return re.compile(_CLASS_TAG.format(keys="|".join(map(re.escape, keys or class_keys()))))
+    return re.compile(_CLASS_TAG.format(keys="|".join(map(re.escape, class_keys()))))
 
 
 def pre_token_pattern(whole_tags: str = "none") -> str:
@@ -75,6 +75,8 @@ def pre_token_pattern(whole_tags: str = "none") -> str:
     if whole_tags == "classes":
         return r"(?:^|(?<=;))" + class_tag_word().pattern + r"(?=;|$)|" + NUMERIC_TAG_PATTERN
     return _PATTERNS[whole_tags]
+
+
 # SDTagNet writes an element's tags as ``key: value, key: value, `` (always with the trailing
 # ``, ``). These normaliser steps, applied only to a text that ends in ``, `` (a tagbert text never
 # does: values are stripped), rewrite it as the ``key=value;key=value`` text tagbert's ``serialize``
