@@ -78,13 +78,15 @@ class TokenizerConfig(_Checked):
     (tags whose value is a number or yes/no: ``lanes=2``, ``maxspeed=50``, ``oneway=yes``; word
     values such as ``highway=primary`` stay split) or ``all`` (every tag whose value has no
     whitespace). A rarer whole tag is the key plus ``##`` pieces of its value. ``classes``: as
-    ``numbers``, and also the tags of the keys that say what a feature is
-    (:func:`tagbert.relevance.class_keys`: ``amenity=pharmacy``, ``cuisine=thai``, ``surface=grass``),
-    whose values collapse when spelt as shared word pieces (issue 26)."""
+    ``numbers``, and also the frequent tags (``class_tag_min_count``) of the keys that say what a
+    feature is (:func:`tagbert.relevance.class_keys`: ``amenity=pharmacy``, ``cuisine=thai``,
+    ``surface=grass``), whose values collapse when spelt as shared word pieces (issue 26); a rarer
+    class tag is the key plus the word pieces of its value, as in ``numbers``."""
     class_tag_min_count: int = 20
     """With ``whole_tags: classes``: a class tag (``cuisine=thai``) seen this often in the training
-    text is a vocabulary token even where the WordPiece merges stop short of it (they favour rare
-    pairs); the vocabulary stays at ``vocab_size`` in all. Other modes ignore it."""
+    text is one pre-tokenised word and a vocabulary token, even where the WordPiece merges would
+    stop short of it (they favour rare pairs); the vocabulary stays at ``vocab_size`` in all.
+    Other modes ignore it."""
     max_texts: int = 1_000_000
     """At most this many unique tagsets train the tokenizer: above it, a fixed sample chosen by
     a hash of each tagset (independent of the input's order). Bounds memory and time at planet
@@ -144,8 +146,8 @@ class PairsConfig(_Checked):
     class_negatives: float = 0.0
     """Probability that a row's hard negative is a *class negative*: the anchor with the value of
     one of its class keys (:func:`tagbert.relevance.class_keys`: ``shop``, ``amenity``, ``cuisine``,
-    ``landuse``, ``surface`` ...) changed to another value seen with that key and nothing else
-    (the one-edit negative when the anchor has none). Two values of one key otherwise seldom meet
+    ``landuse``, ``surface`` ...) or of its ``highway`` tag changed to another value seen with that
+    key and nothing else (the one-edit negative when the anchor has none). Two values of one key otherwise seldom meet
     with nothing else to tell them apart, and they collapse (issue 26). 0: off (the pairs are as
     before, byte for byte)."""
     class_negative_brand: float = 0.0

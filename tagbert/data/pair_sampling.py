@@ -28,7 +28,12 @@ FOCUS_KEYS = frozenset({
     "office", "craft", "healthcare", "sport", "barrier", "power", "man_made", "public_transport",
 })
 # the keys a class negative (``pairs.class_negatives``) edits: those that say what a feature is
-CLASS_KEYS = frozenset(class_keys())
+# (tagbert.relevance.class_keys), and the road class. highway is not a class key for the tokenizer
+# (its word-piece values already stay apart), but a class negative that could not edit it took the
+# place of a one-edit negative that would have: in the eleventh release candidate (docs/results.md),
+# whose class negatives edited class keys only, a road's edit fell on its surface and 16-20 % of
+# highway value pairs went above cosine 0.90 (the release: 6 %).
+CLASS_EDIT_KEYS = frozenset(class_keys()) | {"highway"}
 _NUMBER = re.compile(r"^(-?\d+(?:\.\d+)?)(\s*(?:mph|km/h|knots|m|ft|t|%))?$")
 
 
@@ -181,11 +186,11 @@ class PairSampler:
         return None
 
     def class_edit(self, anchor: Tagset) -> Tagset | None:
-        """The anchor with the value of one of its :data:`CLASS_KEYS` tags (``shop``, ``amenity``,
+        """The anchor with the value of one of its :data:`CLASS_EDIT_KEYS` tags (``shop``, ``amenity``,
         ``cuisine``, ``landuse``, ``surface`` ...) changed to another value seen with that key, and
         nothing else: ``shop=outdoor`` -> ``shop=furniture``, brand and name kept. None when the
         anchor has no such tag with another value seen."""
-        keys = [k for k, _ in anchor.pairs if k in CLASS_KEYS and k in self.values]
+        keys = [k for k, _ in anchor.pairs if k in CLASS_EDIT_KEYS and k in self.values]
         if not keys:
             return None
         k = self.rng.choice(keys)

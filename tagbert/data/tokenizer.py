@@ -34,6 +34,7 @@ from __future__ import annotations
 import json
 import random
 import re
+from collections import Counter
 from collections.abc import Mapping
 from pathlib import Path
 
@@ -57,12 +58,16 @@ WHOLE_TAG_PATTERN = r"(?:^|(?<=;))[^=;\s]+=[^;\s]+(?=;|$)|" + PRE_TOKEN_PATTERN
 # key. Word values (``highway=primary``) keep the key and value tokens they share with other tags.
 NUMERIC_TAG_PATTERN = r"(?:^|(?<=;))[^=;\s]+=(?:-?\d+(?:\.\d+)?|yes|no)(?=;|$)|" + PRE_TOKEN_PATTERN
 _PATTERNS = {"none": PRE_TOKEN_PATTERN, "numbers": NUMERIC_TAG_PATTERN, "all": WHOLE_TAG_PATTERN}
-# with ``tokenizer.whole_tags: classes``: as ``numbers``, and also every tag of a class key
-# (:func:`tagbert.relevance.class_keys`) whose value has no whitespace and no escape
-# (``amenity=pharmacy``; not ``cuisine=pizza\;burger``): frequent ones become single tokens, rarer
-# ones the ``key=`` piece plus ``##`` pieces. Spelt as shared word pieces (``th`` ``##ai``), two
-# values of one key collapse (issue 26).
+# with ``tokenizer.whole_tags: classes``: as ``numbers``, and also every frequent tag of a class key
+# (:func:`tagbert.relevance.class_keys`: ``amenity=pharmacy``, ``cuisine=thai``), each a token of its
+# own. Spelt as shared word pieces (``th`` ``##ai``), two values of one key collapse (issue 26). The
+# tokenizer is trained in two steps: every class tag whose value has no whitespace and no escape is
+# first one word (:func:`class_tag_word`), to count them; the frequent ones are then listed in the
+# pattern (:func:`class_tags_pattern`), and a rarer class tag is the ``key=`` piece plus the word
+# pieces of its value (``amenity=`` ``confe`` ``##renc`` ``##e`` ``_`` ``centre``), as in ``numbers``:
+# spelt as one word, it would be ``##`` continuation pieces that share nothing with other tags.
 _CLASS_TAG = r"(?:{keys})=[^;\s\\]+"
+_AT_TAG_START, _AT_TAG_END = r"(?:^|(?<=;))", r"(?=;|$)"
 
 
 def class_tag_word() -> re.Pattern:
@@ -70,10 +75,28 @@ def class_tag_word() -> re.Pattern:
     return re.compile(_CLASS_TAG.format(keys="|".join(map(re.escape, class_keys()))))
 
 
-def pre_token_pattern(whole_tags: str = "none") -> str:
-    """The pre-tokeniser's split pattern for a ``tokenizer.whole_tags`` mode."""
+def class_tags_pattern(tags) -> str:
+    """A pattern that matches exactly the (normalised) tags ``tags`` (``amenity=pharmacy``), grouped
+    by key so that a tag's start tries one alternative per key, in a fixed order."""
+    by_key: dict[str, list[str]] = {}
+    for tag in tags:
+        key, value = tag.split("=", 1)
+        by_key.setdefault(key, []).append(value)
+    return "(?:" + "|".join(re.escape(k) + "=(?:" + "|".join(map(re.escape, sorted(vs))) + ")"
+                            for k, vs in sorted(by_key.items())) + ")"
+
+
+def pre_token_pattern(whole_tags: str = "none", class_tags=None) -> str:
+    """The pre-tokeniser's split pattern for a ``tokenizer.whole_tags`` mode; for ``classes``,
+    ``class_tags`` are the class tags that stay one word (None: every one, to count them)."""
     if whole_tags == "classes":
-        return r"(?:^|(?<=;))" + class_tag_word().pattern + r"(?=;|$)|" + NUMERIC_TAG_PATTERN
+        if class_tags is None:
+            words = class_tag_word().pattern
+        elif not class_tags:
+            return NUMERIC_TAG_PATTERN
+        else:
+            words = class_tags_pattern(class_tags)
+        return _AT_TAG_START + words + _AT_TAG_END + "|" + NUMERIC_TAG_PATTERN
     return _PATTERNS[whole_tags]
 
 
@@ -99,16 +122,17 @@ SDTAGNET_STEPS = (
 SPECIAL_TOKENS = ["[PAD]", "[UNK]", "[CLS]", "[SEP]", "[MASK]"]
 
 
-def build_tokenizer_model(whole_tags: str = "none"):
+def build_tokenizer_model(whole_tags: str = "none", class_tags=None):
     """An untrained WordPiece pipeline with tagbert's normaliser and pre-tokeniser
-    (``whole_tags``: ``none``, ``numbers``, ``classes`` or ``all``; see ``TokenizerConfig.whole_tags``)."""
+    (``whole_tags``: ``none``, ``numbers``, ``classes`` or ``all``; see ``TokenizerConfig.whole_tags``;
+    ``class_tags``: see :func:`pre_token_pattern`)."""
     from tokenizers import Regex, Tokenizer, decoders, models, normalizers, pre_tokenizers
 
     tok = Tokenizer(models.WordPiece(unk_token="[UNK]", max_input_chars_per_word=100))
     tok.normalizer = normalizers.Sequence([normalizers.NFC(), normalizers.Lowercase()]
                                           + [normalizers.Replace(Regex(p), c) for p, c in SDTAGNET_STEPS])
     tok.pre_tokenizer = pre_tokenizers.Sequence(
-        [pre_tokenizers.Split(Regex(pre_token_pattern(whole_tags)), "isolated"), pre_tokenizers.WhitespaceSplit()]
+        [pre_tokenizers.Split(Regex(pre_token_pattern(whole_tags, class_tags)), "isolated"), pre_tokenizers.WhitespaceSplit()]
     )
     tok.decoder = decoders.WordPiece(prefix="##")
     return tok
@@ -250,7 +274,11 @@ def train_tokenizer(tagsets_path: str | Path, out_dir: str | Path, cfg: Tokenize
         tagsets_path, lambda r: kinds[r] == _TRAIN if r < len(kinds) else False, batch_rows=batch_rows))
     tok = build_tokenizer_model(cfg.whole_tags)
     counts = word_counts(tok, train_text)
-    whole = class_tag_tokens(counts, cfg.class_tag_min_count) if cfg.whole_tags == "classes" else []
+    whole = []
+    if cfg.whole_tags == "classes":  # step 2: only the frequent class tags stay one word
+        whole = class_tag_tokens(counts, cfg.class_tag_min_count)
+        tok = build_tokenizer_model("classes", whole)
+        counts = respell_rare_class_tags(counts, whole)
     vocab = train_wordpiece(counts, vocab_size=cfg.vocab_size - len(whole),
                             min_frequency=cfg.min_frequency, special_tokens=SPECIAL_TOKENS,
                             progress=progress)
@@ -342,6 +370,22 @@ def class_tag_tokens(counts: Mapping[str, int], min_count: int) -> list[str]:
     word = class_tag_word()
     words = [w for w, c in counts.items() if c >= min_count and word.fullmatch(w)]
     return sorted(words, key=lambda w: (-counts[w], w))
+
+
+def respell_rare_class_tags(counts: Mapping[str, int], whole) -> Counter:
+    """Word counts as the final ``classes`` pre-tokeniser gives them: a class tag word of
+    ``counts`` (counted with every class tag whole) that is not in ``whole`` is re-split as the
+    ``numbers`` pattern splits it (``amenity=`` ``conference_centre``), its count added to each piece."""
+    word, keep = class_tag_word(), set(whole)
+    split = build_tokenizer_model("numbers").pre_tokenizer.pre_tokenize_str
+    out: Counter = Counter()
+    for w, c in counts.items():
+        if w in keep or not word.fullmatch(w):
+            out[w] += c
+        else:
+            for piece, _ in split(w):
+                out[piece] += c
+    return out
 
 
 def measure(tokenizer, texts: list[str]) -> dict:
