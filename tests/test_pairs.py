@@ -242,12 +242,15 @@ def test_class_negatives_change_one_class_value_under_a_brand():
     s = PairSampler(groups, M, cfg, {}, set(), gen)
     cols = s.rows()
     assert len(cols["anchor"]) == len(groups) * cfg.pairs_per_group
+    edited = set()
     for a, n in zip(cols["anchor"], cols["negative"]):
         a, n = parse(a), parse(n)
         changed = [k for k in a if n.get(k) != a[k]]
         assert len(changed) == 1 and set(a) == set(n), (a, n)   # one value changed, no tag added or removed
-        assert changed[0] in ("shop", "amenity", "surface")        # a class key, never lanes or highway
+        assert changed[0] in ("shop", "amenity", "surface", "highway")   # a class key or the road class, never lanes
         assert "brand" in a and a["brand"] == n["brand"]            # the brand is on both sides
+        edited.add(changed[0])
+    assert {"highway", "surface"} <= edited   # a road's class negative edits its class, not only its surface
     # class_negative_brand 0: bare anchors stay bare
     bare = PairSampler(groups, M, PairsConfig(hard_negatives=True, class_negatives=1.0), {}, set(), gen).rows()
     assert not any("brand" in parse(a) for a in bare["anchor"])

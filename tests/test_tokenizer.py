@@ -74,8 +74,33 @@ def test_classes_tokenizer_has_whole_class_tags(tmp_path, bundled_tagsets_path):
     assert len(frequent) > 20 and all(w in vocab for w in frequent)   # 95% of the texts train it
     unseen = tok.tokenize("shop=zzyzxq")  # a value never seen: key plus pieces, no [UNK]
     assert unseen[0] == "shop=" and "[UNK]" not in unseen and len(unseen) >= 2
+    # a rare class tag is the key plus the word pieces its value shares with other tags, as numbers
+    # spells it, never ## continuation pieces of one word
+    rare = "amenity=parking_centre"
+    assert rare not in vocab
+    numbers = load_tokenizer(out)   # the same vocabulary through the numbers pre-tokeniser
+    numbers.backend_tokenizer.pre_tokenizer = build_tokenizer_model("numbers").pre_tokenizer
+    assert tok.tokenize(rare) == numbers.tokenize(rare)
+    assert tok.tokenize(rare)[0] == "amenity=" and "parking" in tok.tokenize(rare)
     with pytest.raises(ConfigError, match="tokenizer.whole_tags"):
         TokenizerConfig(whole_tags="words")
+
+
+def test_classes_pre_tokenizer_keeps_listed_class_tags_whole_only():
+    from tagbert.data.tokenizer import respell_rare_class_tags
+
+    listed = build_tokenizer_model("classes", ["amenity=restaurant", "shop=books", "shop=e-bikes"])
+    text = "amenity=restaurant;shop=bookshop;shop=books;shop=e-bikes;cuisine=thai;lanes=2;amenity=conference_centre"
+    assert [p for p, _ in listed.pre_tokenizer.pre_tokenize_str(text)] == [
+        "amenity=restaurant", ";", "shop=", "bookshop", ";", "shop=books", ";", "shop=e-bikes", ";", "cuisine=",
+        "thai", ";", "lanes=2", ";", "amenity=", "conference", "_", "centre"]
+    none_listed = build_tokenizer_model("classes", [])
+    assert ([p for p, _ in none_listed.pre_tokenizer.pre_tokenize_str(text)]
+            == [p for p, _ in build_tokenizer_model("numbers").pre_tokenizer.pre_tokenize_str(text)])
+    # the counts of the final pre-tokeniser, from those counted with every class tag whole
+    counts = {"amenity=conference_centre": 3, "shop=books": 30, "amenity=": 2, "name=": 5, "centre": 1}
+    assert respell_rare_class_tags(counts, ["shop=books"]) == {
+        "shop=books": 30, "amenity=": 5, "conference": 3, "_": 3, "centre": 4, "name=": 5}
 
 
 def test_report_measures_heldout_unk_rate_and_length(trained):
