@@ -378,6 +378,13 @@ def _run(args) -> int:
             raise
         print(f"tagbert {args.command}: error: {error_line(e)}", file=sys.stderr)
         return e.exit_code
+    except BrokenPipeError:  # the reader went away (``tagbert neighbors ... | head``): stop quietly,
+        # with the status of a process that SIGPIPE ended, and no second error when Python flushes stdout
+        import os
+
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 128 + 13
     except (OSError, UnicodeDecodeError) as e:
         if args.debug:
             raise

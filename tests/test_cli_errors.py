@@ -670,3 +670,19 @@ def test_real_processes(good, tmp_path):
         except AssertionError as e:
             failures.append(f"{case.id}{' --debug' if debug else ''}: {e}")
     assert not failures, "\n".join(failures)
+
+
+def test_a_closed_pipe_ends_quietly(tmp_path):
+    """``tagbert embed ... | head -1``: when the reader goes away, the command stops with the status
+    of a process that SIGPIPE ended (141) and writes nothing to stderr (it wrote 'error: [Errno 32]
+    Broken pipe' and exited 2)."""
+    texts = tmp_path / "texts.txt"
+    texts.write_text("\n".join(f"highway=residential;lanes={i % 4 + 1};name=Street {i}" for i in range(3000)) + "\n")
+    env = {k: v for k, v in os.environ.items() if k != "PYTEST_CURRENT_TEST"}
+    proc = subprocess.Popen([sys.executable, "-m", "tagbert.cli", "embed", "-q", "-i", str(texts)], cwd=ROOT,
+                            env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    first = proc.stdout.readline()
+    proc.stdout.close()   # as head does after its line
+    err = proc.stderr.read().decode()
+    assert proc.wait(timeout=300) == 141, err
+    assert first.startswith(b"[") and err == ""
