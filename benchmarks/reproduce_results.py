@@ -1,4 +1,4 @@
-"""Reproduce the README's evaluation tables: the trained model against the baselines.
+"""Reproduce an evaluation table of docs/results.md: a trained model against the baselines.
 
     python benchmarks/reproduce_results.py                       # runs/quickstart/model vs the four baselines
     python benchmarks/reproduce_results.py --models runs/x/model minilm --run runs/x -o runs/x/eval
