@@ -6,8 +6,9 @@ import pytest
 from tagbert.config import TokenizerConfig
 from tagbert.errors import ConfigError, InputError
 from tagbert.tags import serialize
-from tagbert.data.tokenizer import (SPECIAL_TOKENS, build_tokenizer_model, class_tag_tokens, load_tokenizer,
-                                    train_tokenizer, unique_tagsets_with_sources)
+from tagbert.data.pretokenize import class_tag_tokens, respell_rare_class_tags
+from tagbert.data.tokenizer import (SPECIAL_TOKENS, build_tokenizer_model, load_tokenizer, train_tokenizer,
+                                    unique_tagsets_with_sources)
 from tagbert.data.wordpiece import train_wordpiece, word_counts
 
 from ._data import bundled_tagsets
@@ -87,8 +88,6 @@ def test_classes_tokenizer_has_whole_class_tags(tmp_path, bundled_tagsets_path):
 
 
 def test_classes_pre_tokenizer_keeps_listed_class_tags_whole_only():
-    from tagbert.data.tokenizer import respell_rare_class_tags
-
     listed = build_tokenizer_model("classes", ["amenity=restaurant", "shop=books", "shop=e-bikes"])
     text = "amenity=restaurant;shop=bookshop;shop=books;shop=e-bikes;cuisine=thai;lanes=2;amenity=conference_centre"
     assert [p for p, _ in listed.pre_tokenizer.pre_tokenize_str(text)] == [

@@ -148,7 +148,7 @@ def folder_text_format(folder: Path) -> str:
     formats as one), else ``sdtagnet``."""
     import json
 
-    from ..data.tokenizer import PRE_TOKEN_PATTERN
+    from ..data.pretokenize import PRE_TOKEN_PATTERN
 
     try:
         tok = json.loads((folder / "tokenizer.json").read_text(encoding="utf-8"))
