@@ -147,9 +147,9 @@ class PairsConfig(_Checked):
     """Probability that a row's hard negative is a *class negative*: the anchor with the value of
     one of its class keys (:func:`tagbert.relevance.class_keys`: ``shop``, ``amenity``, ``cuisine``,
     ``landuse``, ``surface`` ...) or of its ``highway`` tag changed to another value seen with that
-    key and nothing else (the one-edit negative when the anchor has none). Two values of one key otherwise seldom meet
-    with nothing else to tell them apart, and they collapse (issue 26). 0: off (the pairs are as
-    before, byte for byte)."""
+    key and nothing else (the one-edit negative when the anchor has none). Two values of one key
+    otherwise seldom meet with nothing else to tell them apart, and they collapse (issue 26). 0:
+    off (the pairs are as before, byte for byte)."""
     class_negative_brand: float = 0.0
     """With ``class_negatives``: probability that the anchor of a class negative first gets a
     generated brand bundle (``brand``, ``name``, ``brand:wikidata`` ...), which the negative shares:

@@ -8,17 +8,19 @@ from collections.abc import Mapping
 
 from ..relevance import class_keys
 
+# a tag starts the text or follows a ";", and ends before a ";" or at the end
+_AT_TAG_START, _AT_TAG_END = r"(?:^|(?<=;))", r"(?=;|$)"
 # pieces, in order of preference: a whole key with its '=' at the start of a tag; a run of letters;
 # a run of digits; any other single character (';', ':', '+', '/', ...). Whitespace separates.
-PRE_TOKEN_PATTERN = r"(?:^|(?<=;))[^=;]+=|[\p{L}\p{M}]+|\p{N}+|[^\s\p{L}\p{M}\p{N}]"
+PRE_TOKEN_PATTERN = _AT_TAG_START + r"[^=;]+=|[\p{L}\p{M}]+|\p{N}+|[^\s\p{L}\p{M}\p{N}]"
 # with ``tokenizer.whole_tags: all``: first, a whole tag ``key=value`` whose value has no whitespace and no
 # ';' is one word, so WordPiece learns frequent tags (``lanes=2``, ``maxspeed=50``, ``oneway=yes``)
 # as single tokens and spells rarer ones as the key plus ``##`` pieces of the value.
-WHOLE_TAG_PATTERN = r"(?:^|(?<=;))[^=;\s]+=[^;\s]+(?=;|$)|" + PRE_TOKEN_PATTERN
+WHOLE_TAG_PATTERN = _AT_TAG_START + r"[^=;\s]+=[^;\s]+" + _AT_TAG_END + "|" + PRE_TOKEN_PATTERN
 # with ``tokenizer.whole_tags: numbers``: only tags whose value is a number or yes/no are whole
 # words (``lanes=2``, ``maxspeed=50``, ``oneway=yes``): the values that mean nothing without their
 # key. Word values (``highway=primary``) keep the key and value tokens they share with other tags.
-NUMERIC_TAG_PATTERN = r"(?:^|(?<=;))[^=;\s]+=(?:-?\d+(?:\.\d+)?|yes|no)(?=;|$)|" + PRE_TOKEN_PATTERN
+NUMERIC_TAG_PATTERN = _AT_TAG_START + r"[^=;\s]+=(?:-?\d+(?:\.\d+)?|yes|no)" + _AT_TAG_END + "|" + PRE_TOKEN_PATTERN
 _PATTERNS = {"none": PRE_TOKEN_PATTERN, "numbers": NUMERIC_TAG_PATTERN, "all": WHOLE_TAG_PATTERN}
 # with ``tokenizer.whole_tags: classes``: as ``numbers``, and also every frequent tag of a class key
 # (:func:`tagbert.relevance.class_keys`: ``amenity=pharmacy``, ``cuisine=thai``), each a token of its
@@ -29,7 +31,6 @@ _PATTERNS = {"none": PRE_TOKEN_PATTERN, "numbers": NUMERIC_TAG_PATTERN, "all": W
 # pieces of its value (``amenity=``, then ``conference``, ``_`` and ``centre`` in pieces), as in ``numbers``:
 # spelt as one word, it would be ``##`` continuation pieces that share nothing with other tags.
 _CLASS_TAG = r"(?:{keys})=[^;\s\\]+"
-_AT_TAG_START, _AT_TAG_END = r"(?:^|(?<=;))", r"(?=;|$)"
 
 
 def class_tag_word() -> re.Pattern:
