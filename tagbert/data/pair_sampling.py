@@ -33,7 +33,8 @@ FOCUS_KEYS = frozenset({
 # place of a one-edit negative that would have: in the eleventh release candidate (docs/results.md),
 # whose class negatives edited class keys only, a road's edit fell on its surface and 16-20 % of
 # highway value pairs went above cosine 0.90 (the release: 6 %).
-CLASS_EDIT_KEYS = frozenset(class_keys()) | {"highway"}
+CLASS_KEYS = frozenset(class_keys())
+CLASS_EDIT_KEYS = CLASS_KEYS | {"highway"}
 _NUMBER = re.compile(r"^(-?\d+(?:\.\d+)?)(\s*(?:mph|km/h|knots|m|ft|t|%))?$")
 
 
@@ -41,12 +42,23 @@ class WeightedChoice:
     """Frequency-weighted choice among values (``random.choices`` on cumulative weights, built
     once), avoiding one value."""
 
-    def __init__(self, counts: dict[str, int]):
+    def __init__(self, counts: dict[str, float]):
+        self.counts = counts
         self.values = sorted(counts)
         self.cum, total = [], 0
         for v in self.values:
             total += counts[v]
             self.cum.append(total)
+        self._flat: dict[float, WeightedChoice] = {}
+
+    def flattened(self, power: float) -> "WeightedChoice":
+        """The same values weighted by count ** ``power`` (1: this choice; 0: uniform; 0.5: a
+        value seen 100 times is drawn 10 times as often as one seen once), built once per power."""
+        if power == 1:
+            return self
+        if power not in self._flat:
+            self._flat[power] = WeightedChoice({v: c ** power for v, c in self.counts.items()})
+        return self._flat[power]
 
     def draw(self, rng: random.Random, exclude: str | None = None, tries: int = 8) -> str | None:
         if not self.values or (len(self.values) == 1 and self.values[0] == exclude):
@@ -185,16 +197,17 @@ class PairSampler:
                 return Tagset.from_valid_pairs(list(anchor.pairs) + [(k, v)])
         return None
 
-    def class_edit(self, anchor: Tagset) -> Tagset | None:
-        """The anchor with the value of one of its :data:`CLASS_EDIT_KEYS` tags (``shop``, ``amenity``,
-        ``cuisine``, ``landuse``, ``surface`` ...) changed to another value seen with that key, and
-        nothing else: ``shop=outdoor`` -> ``shop=furniture``, brand and name kept. None when the
-        anchor has no such tag with another value seen."""
-        keys = [k for k, _ in anchor.pairs if k in CLASS_EDIT_KEYS and k in self.values]
+    def class_edit(self, anchor: Tagset, edit_keys: frozenset = CLASS_EDIT_KEYS) -> Tagset | None:
+        """The anchor with the value of one of its ``edit_keys`` tags (:data:`CLASS_EDIT_KEYS`:
+        ``shop``, ``amenity``, ``cuisine``, ``landuse``, ``surface``, ``highway`` ...) changed to
+        another value seen with that key (weighted by count ** ``class_value_power``), and nothing
+        else: ``shop=outdoor`` -> ``shop=furniture``, brand and name kept. None when the anchor has
+        no such tag with another value seen."""
+        keys = [k for k, _ in anchor.pairs if k in edit_keys and k in self.values]
         if not keys:
             return None
         k = self.rng.choice(keys)
-        v = self.values[k].draw(self.rng, exclude=anchor[k])
+        v = self.values[k].flattened(self.cfg.class_value_power).draw(self.rng, exclude=anchor[k])
         if v is None:
             return None
         return Tagset.from_valid_pairs([(kk, v if kk == k else vv) for kk, vv in anchor.pairs])
@@ -237,8 +250,8 @@ class PairSampler:
         cfg, rng = self.cfg, self.rng
         for _ in range(cfg.pairs_per_group):
             a, p = self.positive_pair(g)
+            hn = None
             if cfg.hard_negatives:
-                hn = None
                 if cfg.class_negatives and rng.random() < cfg.class_negatives:  # no draw when off: same bytes
                     ca = self.class_anchor(a)
                     hn = self.hard_negative(ca, self.class_edit)
@@ -248,11 +261,23 @@ class PairSampler:
                     hn = self.hard_negative(a)
                 if hn is None:
                     continue  # no edit possible (a single tag with a single value seen)
-                cols["negative"].append(serialize(hn[0], rng=rng))
-                cols["negative_group_id"].append(hn[1])
-            cols["anchor"].append(serialize(a, rng=rng))
-            cols["positive"].append(serialize(p, rng=rng))
-            cols["group_id"].append(g.group_id)
+            self.append_row(cols, g, a, p, hn)
+        if cfg.class_rows and cfg.hard_negatives and any(k in CLASS_KEYS for k, _ in g.relevant.pairs):
+            extra = int(cfg.class_rows) + (rng.random() < cfg.class_rows % 1)  # no draw when off: same bytes
+            for _ in range(extra):
+                a, p = self.positive_pair(g)
+                ca = self.class_anchor(a)
+                hn = self.hard_negative(ca, lambda t: self.class_edit(t, CLASS_KEYS))
+                if hn is not None:
+                    self.append_row(cols, g, ca, p, hn)
+
+    def append_row(self, cols: dict[str, list], g: Group, a: Tagset, p: Tagset, hn) -> None:
+        if hn is not None:
+            cols["negative"].append(serialize(hn[0], rng=self.rng))
+            cols["negative_group_id"].append(hn[1])
+        cols["anchor"].append(serialize(a, rng=self.rng))
+        cols["positive"].append(serialize(p, rng=self.rng))
+        cols["group_id"].append(g.group_id)
 
     def rows(self) -> dict[str, list]:
         cols = self.new_columns()
