@@ -1,4 +1,6 @@
+import collections
 import json
+import random
 
 import pyarrow.parquet as pq
 import pytest
@@ -260,3 +262,40 @@ def test_class_negatives_change_one_class_value_under_a_brand():
             == PairSampler(groups, M, PairsConfig(hard_negatives=True, class_negative_brand=1.0), {}, set(), gen).rows())
     with pytest.raises(ConfigError, match="pairs.class_negatives"):
         PairsConfig(class_negatives=1.5)
+
+
+def test_class_rows_add_class_negatives_beside_the_one_edit_rows():
+    """pairs.class_rows: a group with a class key gets extra rows whose negative changes one class
+    value (never highway), while its pairs_per_group rows are drawn as before; a road with no class
+    key gets none. class_value_power 0 draws the new value uniformly, so a value seen once is drawn
+    about as often as one seen a hundred times (by frequency: about once in a hundred)."""
+    from tagbert.data.pair_sampling import CLASS_KEYS, PairSampler, WeightedChoice
+
+    members = ["shop=outdoor;wheelchair=yes", "shop=furniture", "shop=books", "amenity=pharmacy", "amenity=bar",
+               "highway=residential;lanes=2", "highway=service;lanes=1",
+               "highway=primary;surface=asphalt", "highway=track;surface=gravel"]
+    groups, _ = group_tagsets([(parse(t), 1) for t in members], M)
+    base = PairsConfig(hard_negatives=True, pairs_per_group=3)
+    plain = PairSampler(groups, M, base, {}, set(), None).rows()
+    cols = PairSampler(groups, M, PairsConfig(hard_negatives=True, pairs_per_group=3, class_rows=2.0),
+                       {}, set(), None).rows()
+    with_class = [g for g in groups if any(k in CLASS_KEYS for k, _ in g.relevant.pairs)]
+    assert len(with_class) == 7   # the shops, the amenities, the roads with a surface
+    assert len(cols["anchor"]) == len(plain["anchor"]) + 2 * len(with_class)
+    extra = collections.Counter()
+    for gid, a, n in zip(cols["group_id"], cols["anchor"], cols["negative"]):
+        a, n = parse(a), parse(n)
+        changed = [k for k in a if n.get(k) != a[k]]
+        if len(changed) == 1 and set(a) == set(n) and changed[0] in CLASS_KEYS:
+            extra[gid] += 1
+    assert all(extra[g.group_id] >= 2 for g in with_class)
+    assert not any(extra[g.group_id] for g in groups if g not in with_class)
+
+    counts = {"common": 100, "rare": 1, "other": 1}
+    rng = random.Random(0)
+    by_freq = collections.Counter(WeightedChoice(counts).draw(rng, exclude="other") for _ in range(2000))
+    flat = collections.Counter(WeightedChoice(counts).flattened(0.0).draw(rng, exclude="other") for _ in range(2000))
+    assert by_freq["rare"] < 60 and 800 < flat["rare"] < 1200
+    assert WeightedChoice(counts).flattened(1.0).cum == WeightedChoice(counts).cum
+    with pytest.raises(ConfigError, match="pairs.class_value_power"):
+        PairsConfig(class_value_power=2.0)
