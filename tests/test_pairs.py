@@ -299,3 +299,17 @@ def test_class_rows_add_class_negatives_beside_the_one_edit_rows():
     assert WeightedChoice(counts).flattened(1.0).cum == WeightedChoice(counts).cum
     with pytest.raises(ConfigError, match="pairs.class_value_power"):
         PairsConfig(class_value_power=2.0)
+
+
+def test_class_rows_in_the_streamed_build(tagsets, pairs_dir, tmp_path):
+    """build_pairs streams its groups with their members only (no relevant subset): class_rows must
+    add rows there too (the first try of the fourteenth release candidate added none)."""
+    from tagbert.data.pair_sampling import CLASS_KEYS
+
+    out = tmp_path / "class-rows"
+    build_pairs(tagsets, out, PairsConfig(pairs_per_group=4, hard_negatives=True, class_rows=1.0))
+    plain, more = read_pairs(pairs_dir), read_pairs(out)
+    groups = pq.read_table(pairs_dir / "groups.parquet").to_pylist()
+    with_class = [g for g in groups if any(k in CLASS_KEYS for k, _ in parse(g["relevant"]).pairs)]
+    assert with_class
+    assert more.num_rows - plain.num_rows >= 0.9 * sum(g["split"] == "train" for g in with_class)

@@ -262,7 +262,8 @@ class PairSampler:
                 if hn is None:
                     continue  # no edit possible (a single tag with a single value seen)
             self.append_row(cols, g, a, p, hn)
-        if cfg.class_rows and cfg.hard_negatives and any(k in CLASS_KEYS for k, _ in g.relevant.pairs):
+        # a member, not g.relevant: the streamed groups of build_pairs carry their members only
+        if cfg.class_rows and cfg.hard_negatives and any(k in CLASS_KEYS for k, _ in g.members[0].pairs):
             extra = int(cfg.class_rows) + (rng.random() < cfg.class_rows % 1)  # no draw when off: same bytes
             for _ in range(extra):
                 a, p = self.positive_pair(g)
