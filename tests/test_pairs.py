@@ -265,31 +265,35 @@ def test_class_negatives_change_one_class_value_under_a_brand():
 
 
 def test_class_rows_add_class_negatives_beside_the_one_edit_rows():
-    """pairs.class_rows: a group with a class key gets extra rows whose negative changes one class
-    value (never highway), while its pairs_per_group rows are drawn as before; a road with no class
-    key gets none. class_value_power 0 draws the new value uniformly, so a value seen once is drawn
-    about as often as one seen a hundred times (by frequency: about once in a hundred)."""
+    """pairs.class_rows: every class key gets about class_rows x the split's groups extra rows,
+    spread over the groups with that key, whose negative changes that key's value (never highway),
+    while the pairs_per_group rows are drawn as before; a road with no class key gets none.
+    class_value_power 0 draws the new value uniformly, so a value seen once is drawn about as
+    often as one seen a hundred times (by frequency: about once in a hundred)."""
     from tagbert.data.pair_sampling import CLASS_KEYS, PairSampler, WeightedChoice
 
     members = ["shop=outdoor;wheelchair=yes", "shop=furniture", "shop=books", "amenity=pharmacy", "amenity=bar",
                "highway=residential;lanes=2", "highway=service;lanes=1",
                "highway=primary;surface=asphalt", "highway=track;surface=gravel"]
     groups, _ = group_tagsets([(parse(t), 1) for t in members], M)
-    base = PairsConfig(hard_negatives=True, pairs_per_group=3)
-    plain = PairSampler(groups, M, base, {}, set(), None).rows()
-    cols = PairSampler(groups, M, PairsConfig(hard_negatives=True, pairs_per_group=3, class_rows=2.0),
-                       {}, set(), None).rows()
-    with_class = [g for g in groups if any(k in CLASS_KEYS for k, _ in g.relevant.pairs)]
-    assert len(with_class) == 7   # the shops, the amenities, the roads with a surface
-    assert len(cols["anchor"]) == len(plain["anchor"]) + 2 * len(with_class)
-    extra = collections.Counter()
+    plain = PairSampler(groups, M, PairsConfig(hard_negatives=True, pairs_per_group=3), {}, set(), None).rows()
+    s = PairSampler(groups, M, PairsConfig(hard_negatives=True, pairs_per_group=3, class_rows=1.0), {}, set(), None)
+    # 9 groups: a key seen in 3 gets 9 / 3 = 3 rows per group, one seen in 2 gets 4.5
+    assert s.class_rates == {"shop": 3.0, "amenity": 4.5, "surface": 4.5}
+    cols = s.rows()
+    assert cols["anchor"][:3] == plain["anchor"][:3]   # the first group's own rows are untouched
+    assert 9 * 3 - 2 <= len(cols["anchor"]) - len(plain["anchor"]) <= 9 * 3 + 3
+    edits = collections.Counter()
     for gid, a, n in zip(cols["group_id"], cols["anchor"], cols["negative"]):
         a, n = parse(a), parse(n)
         changed = [k for k in a if n.get(k) != a[k]]
         if len(changed) == 1 and set(a) == set(n) and changed[0] in CLASS_KEYS:
-            extra[gid] += 1
-    assert all(extra[g.group_id] >= 2 for g in with_class)
-    assert not any(extra[g.group_id] for g in groups if g not in with_class)
+            edits[gid, changed[0]] += 1
+    for g in groups:
+        keys = [k for k, _ in g.relevant.pairs if k in s.class_rates]
+        assert all(edits[g.group_id, k] >= int(s.class_rates[k]) for k in keys)
+        if not keys:
+            assert not any(edits[g.group_id, k] for k in CLASS_KEYS)
 
     counts = {"common": 100, "rare": 1, "other": 1}
     rng = random.Random(0)
@@ -307,9 +311,11 @@ def test_class_rows_in_the_streamed_build(tagsets, pairs_dir, tmp_path):
     from tagbert.data.pair_sampling import CLASS_KEYS
 
     out = tmp_path / "class-rows"
-    build_pairs(tagsets, out, PairsConfig(pairs_per_group=4, hard_negatives=True, class_rows=1.0))
+    build_pairs(tagsets, out, PairsConfig(pairs_per_group=4, hard_negatives=True, class_rows=0.05))
     plain, more = read_pairs(pairs_dir), read_pairs(out)
-    groups = pq.read_table(pairs_dir / "groups.parquet").to_pylist()
-    with_class = [g for g in groups if any(k in CLASS_KEYS for k, _ in parse(g["relevant"]).pairs)]
-    assert with_class
-    assert more.num_rows - plain.num_rows >= 0.9 * sum(g["split"] == "train" for g in with_class)
+    train = [parse(g["relevant"]) for g in pq.read_table(pairs_dir / "groups.parquet").to_pylist()
+             if g["split"] == "train"]
+    per_key = collections.Counter(k for r in train for k, _ in r.pairs if k in CLASS_KEYS)
+    expected = sum(min(8 * n, 0.05 * len(train)) for n in per_key.values())
+    assert expected > 1000
+    assert 0.8 * expected <= more.num_rows - plain.num_rows <= 1.05 * expected

@@ -103,7 +103,7 @@ class PairsConfig(_Checked):
              "swap_names": _FRACTION,
              "focus_keys_weight": _POSITIVE, "numeric_neighbors": _FRACTION,
              "class_negatives": _FRACTION, "class_negative_brand": _FRACTION,
-             "class_rows": _AT_LEAST_0, "class_value_power": _FRACTION,
+             "class_rows": _FRACTION, "class_value_power": _FRACTION,
              "shard_rows": _AT_LEAST_1, "row_group_rows": _AT_LEAST_1, "max_donors": _AT_LEAST_1, "max_relevant_tags": _AT_LEAST_1,
              "max_values_per_key": _AT_LEAST_1, "max_names": _AT_LEAST_1}
 
@@ -157,11 +157,13 @@ class PairsConfig(_Checked):
     the same brand retagged from ``shop=outdoor`` to ``shop=furniture`` must move the embedding
     (also for ``class_rows``)."""
     class_rows: float = 0.0
-    """Extra rows per group whose relevant tags have a class key (``shop``, ``cuisine``,
-    ``surface`` ..., not ``highway``; 1.5: one, and a second half the time), each with a class
-    negative on that key, on top of the ``pairs_per_group`` rows and their one-edit negatives,
-    which stay as they are. A POI's class value otherwise meets another value of its key in
-    0.6 % of rows (cuisine, thirteenth release candidate in docs/results.md). 0: off."""
+    """Extra rows for each class key (``shop``, ``cuisine``, ``landuse``, ``surface`` ..., not
+    ``highway``), as a share of the split's groups, spread over the groups with that key (at most
+    8 per group and key) and each with a class negative on that key; the ``pairs_per_group`` rows
+    and their one-edit negatives stay as they are. 0.03 gives every class key about 3,600 rows of
+    the release's 119k training groups, ``landuse`` (451 groups) as many as ``surface`` (41,161).
+    A POI's class value otherwise meets another value of its key in 0.6 % of rows (cuisine,
+    thirteenth release candidate in docs/results.md). 0: off."""
     class_value_power: float = 1.0
     """The value a class negative changes to is drawn with weight count ** this (1: by frequency,
     as one-edit negatives; 0: uniformly among the values seen with the key), so that rare values

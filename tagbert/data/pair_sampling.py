@@ -35,6 +35,7 @@ FOCUS_KEYS = frozenset({
 # highway value pairs went above cosine 0.90 (the release: 6 %).
 CLASS_KEYS = frozenset(class_keys())
 CLASS_EDIT_KEYS = CLASS_KEYS | {"highway"}
+CLASS_ROWS_CAP = 8.0  # pairs.class_rows: at most this many extra rows per group and class key
 _NUMBER = re.compile(r"^(-?\d+(?:\.\d+)?)(\s*(?:mph|km/h|knots|m|ft|t|%))?$")
 
 
@@ -109,12 +110,13 @@ class PairSampler:
     ``known_groups`` maps a relevant subset's canonical form to its group id (``.get``) and
     ``forbidden_groups`` holds the other split's group ids (``in``). ``state`` (a
     :class:`SplitState`) defaults to the state of ``groups``; the streaming :func:`build_pairs`
-    passes its own, with ``groups`` empty and the groups given to :meth:`sample_group` one by one.
+    passes its own, with ``groups`` empty and the groups given to :meth:`sample_group` one by one,
+    and their number as ``n_groups``.
     """
 
     def __init__(self, groups: list[Group], matcher: KeyMatcher, cfg: PairsConfig,
                  known_groups, forbidden_groups, generator=None, *, split: str | None = None,
-                 state: SplitState | None = None):
+                 state: SplitState | None = None, n_groups: int | None = None):
         self.groups, self.matcher, self.cfg, self.generator = groups, matcher, cfg, generator
         self.known_groups, self.forbidden = known_groups, forbidden_groups
         if split is None:
@@ -124,6 +126,15 @@ class PairSampler:
         state = state or SplitState.of_groups(groups, matcher, names=bool(cfg.swap_names))
         self.donors, self.values, self.relevant_tags = state.donors, state.values, state.relevant_tags
         self.names = state.names
+        # class_rows: extra class-negative rows per group of each class key, so that every key gets
+        # class_rows x the split's groups rows (at most CLASS_ROWS_CAP per group and key)
+        self.class_rates: dict[str, float] = {}
+        if cfg.class_rows:
+            n = len(groups) if n_groups is None else n_groups
+            for k in CLASS_KEYS & set(self.values):
+                seen = sum(self.values[k].counts.values())
+                if len(self.values[k].values) >= 2 and seen:
+                    self.class_rates[k] = min(CLASS_ROWS_CAP, cfg.class_rows * n / seen)
 
     # -- positives -----------------------------------------------------------------------------
     def vary_irrelevant(self, ts: Tagset) -> Tagset:
@@ -262,15 +273,16 @@ class PairSampler:
                 if hn is None:
                     continue  # no edit possible (a single tag with a single value seen)
             self.append_row(cols, g, a, p, hn)
-        # a member, not g.relevant: the streamed groups of build_pairs carry their members only
-        if cfg.class_rows and cfg.hard_negatives and any(k in CLASS_KEYS for k, _ in g.members[0].pairs):
-            extra = int(cfg.class_rows) + (rng.random() < cfg.class_rows % 1)  # no draw when off: same bytes
-            for _ in range(extra):
-                a, p = self.positive_pair(g)
-                ca = self.class_anchor(a)
-                hn = self.hard_negative(ca, lambda t: self.class_edit(t, CLASS_KEYS))
-                if hn is not None:
-                    self.append_row(cols, g, ca, p, hn)
+        if cfg.class_rows and cfg.hard_negatives:  # no draw when off: same bytes
+            # a member, not g.relevant: the streamed groups of build_pairs carry their members only
+            for k in [k for k, _ in g.members[0].pairs if k in self.class_rates]:
+                rate = self.class_rates[k]
+                for _ in range(int(rate) + (rng.random() < rate % 1)):
+                    a, p = self.positive_pair(g)
+                    ca = self.class_anchor(a)
+                    hn = self.hard_negative(ca, lambda t: self.class_edit(t, frozenset((k,))))
+                    if hn is not None:
+                        self.append_row(cols, g, ca, p, hn)
 
     def append_row(self, cols: dict[str, list], g: Group, a: Tagset, p: Tagset, hn) -> None:
         if hn is not None:

@@ -286,7 +286,7 @@ def build_pairs(tagsets_path: str | Path, out_dir: str | Path, cfg: PairsConfig 
                 out = Shards(tmp, split, schema, cfg.shard_rows, cfg.row_group_rows)
                 if counts[f"{split}_groups"]:
                     sampler = PairSampler([], matcher, cfg, index, OtherSplit(index, split), generator,
-                                          split=split, state=state)
+                                          split=split, state=state, n_groups=counts[f"{split}_groups"])
                     cols = sampler.new_columns()
                     for g in _iter_groups(work / f"{split}.members.parquet", split, batch_rows):
                         sampler.sample_group(g, cols)
