@@ -3,6 +3,7 @@
 from the split's state (irrelevant-tag donors, values per key, relevant tags, names)."""
 from __future__ import annotations
 
+import functools
 import random
 import re
 from collections import defaultdict
@@ -132,9 +133,8 @@ class PairSampler:
         if cfg.class_rows:
             n = len(groups) if n_groups is None else n_groups
             for k in CLASS_KEYS & set(self.values):
-                seen = sum(self.values[k].counts.values())
-                if len(self.values[k].values) >= 2 and seen:
-                    self.class_rates[k] = min(CLASS_ROWS_CAP, cfg.class_rows * n / seen)
+                if len(self.values[k].values) >= 2:  # cum[-1]: the groups seen with the key
+                    self.class_rates[k] = min(CLASS_ROWS_CAP, cfg.class_rows * n / self.values[k].cum[-1])
 
     # -- positives -----------------------------------------------------------------------------
     def vary_irrelevant(self, ts: Tagset) -> Tagset:
@@ -276,11 +276,11 @@ class PairSampler:
         if cfg.class_rows and cfg.hard_negatives:  # no draw when off: same bytes
             # a member, not g.relevant: the streamed groups of build_pairs carry their members only
             for k in [k for k, _ in g.members[0].pairs if k in self.class_rates]:
-                rate = self.class_rates[k]
+                rate, edit = self.class_rates[k], functools.partial(self.class_edit, edit_keys=frozenset((k,)))
                 for _ in range(int(rate) + (rng.random() < rate % 1)):
                     a, p = self.positive_pair(g)
                     ca = self.class_anchor(a)
-                    hn = self.hard_negative(ca, lambda t: self.class_edit(t, frozenset((k,))))
+                    hn = self.hard_negative(ca, edit)
                     if hn is not None:
                         self.append_row(cols, g, ca, p, hn)
 
