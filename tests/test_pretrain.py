@@ -162,6 +162,33 @@ def test_a_checkpoint_from_before_the_layout_change_resumes(tiny_run, tmp_path):
     assert max(s for s in steps if s is not None) == last + 10
 
 
+def test_class_batches_shape_training_batches_not_validation_ones(tiny_run, tmp_path):
+    """train.class_batches reaches the trainer: with share 1 every training batch's anchors share a
+    class key, while the validation batches stay random (the validation loss keeps its meaning)."""
+    import dataclasses
+
+    from tagbert.relevance import class_keys
+    from tagbert.runs import RunFolder
+    from tagbert.training.sampler import ClassBatchSampler, LengthSortedBatchSampler, rows_by_key
+    from tagbert.training.trainer import build_trainer
+
+    cfg = load_config(ROOT / "configs/tiny.yaml", [f"data.out_dir={tiny_run[0]}", "train.class_batches=1.0"])
+    run = dataclasses.replace(RunFolder.of(cfg), checkpoints=tmp_path / "checkpoints")
+    trainer, _, has_val = build_trainer(cfg, run)
+    assert has_val
+    train_ds, bs = trainer.train_dataset, cfg.train.batch_size
+    sampler = trainer.get_batch_sampler(train_ds, batch_size=bs, drop_last=True)
+    assert isinstance(sampler, ClassBatchSampler) and sampler.pools  # the tiny pairs have keys with a batch
+    pools = {k: set(v) for k, v in rows_by_key(train_ds, class_keys(), min_rows=bs).items()}
+    batches = list(sampler)[:20]
+    assert all(any(set(b) <= rows for rows in pools.values()) for b in batches)
+    val = trainer.get_batch_sampler(trainer.eval_dataset, batch_size=bs, drop_last=True)
+    assert type(val) is LengthSortedBatchSampler
+    off = load_config(ROOT / "configs/tiny.yaml", [f"data.out_dir={tiny_run[0]}"])
+    plain, _, _ = build_trainer(off, run)
+    assert type(plain.get_batch_sampler(train_ds, batch_size=bs, drop_last=True)) is LengthSortedBatchSampler
+
+
 def test_unknown_config_key_is_an_error(tmp_path):
     bad = tmp_path / "bad.yaml"
     bad.write_text("train:\n  batch_sise: 8\n")

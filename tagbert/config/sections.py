@@ -310,7 +310,7 @@ class TrainConfig(_Checked):
              "max_steps": _ALL_OR_AT_LEAST_1, "learning_rate": _POSITIVE, "warmup_ratio": _FRACTION,
              "weight_decay": _AT_LEAST_0, "scale": _POSITIVE, "eval_steps": _AT_LEAST_1,
              "eval_pairs": _ALL_OR_AT_LEAST_1, "eval_triplets": _ALL_OR_AT_LEAST_1, "save_steps": _AT_LEAST_1, "save_total_limit": _AT_LEAST_1,
-             "logging_steps": _AT_LEAST_1, "num_workers": _AT_LEAST_0,
+             "logging_steps": _AT_LEAST_1, "num_workers": _AT_LEAST_0, "class_batches": _FRACTION,
              "mixed_precision": _one_of("no", "fp16", "bf16")}
 
     loss: str = "cached"
@@ -334,6 +334,9 @@ class TrainConfig(_Checked):
     """Inverse temperature of the cosine logits (sentence-transformers' default)."""
     hard_negatives: bool = False
     """Feed the pair dataset's ``negative`` column (one-edit hard negatives) to the loss."""
+    class_batches: float = 0.0
+    """Share of training batches whose anchors all have one class key (``shop``, ``cuisine`` ...),
+    so that the other anchors are negatives that only a class value tells apart (issue 26)."""
     eval_steps: int = 50
     """Validation loss on the held-out groups every this many steps."""
     eval_pairs: int = 2048

@@ -48,3 +48,75 @@ class LengthSortedBatchSampler(DefaultBatchSampler):
             if len(batch) < self.batch_size and self.drop_last:
                 return
             yield sorted(batch, key=lambda i: self.lengths[i])
+
+
+def rows_by_key(dataset, keys, min_rows: int = 1) -> dict[str, list[int]]:
+    """Per key of ``keys``, the rows whose anchor has a tag with that key, for the keys with at
+    least ``min_rows`` such rows (in ``keys`` order). Texts are ``key=value;key=value``; a value
+    with ``;`` in it (``cuisine=pizza;burger``) leaves a piece without ``=``, which names no key."""
+    wanted = set(keys)
+    pools: dict[str, list[int]] = {k: [] for k in keys}
+    anchors = dataset.with_format("arrow")[:]["anchor"].to_pylist() if len(dataset) else []
+    for i, text in enumerate(anchors):
+        for k in {k for k, eq, _ in (part.partition("=") for part in text.split(";")) if eq} & wanted:
+            pools[k].append(i)
+    return {k: rows for k, rows in pools.items() if len(rows) >= min_rows}
+
+
+class ClassBatchSampler(LengthSortedBatchSampler):
+    """``LengthSortedBatchSampler`` batches, of which a share ``share`` (``train.class_batches``)
+    holds only rows whose anchor has one class key (``shop``, ``cuisine``, ``surface`` ...; the key
+    drawn uniformly among those with a batch of rows). In a random batch of 128, two tagsets of one
+    key with nothing else to tell them apart seldom meet, so the loss never asks the model to read
+    a class value (issue 26: ``cuisine=thai`` against ``cuisine=kebab`` at cosine 1.000); in a
+    class batch every other anchor is such a negative. The number of batches is as without class
+    batches; the random batches walk one permutation, each key's rows another, renewed when used up."""
+
+    def __init__(self, dataset, batch_size, drop_last, valid_label_columns=None, generator=None, seed=0,
+                 share: float = 0.0, keys=None):
+        super().__init__(dataset, batch_size=batch_size, drop_last=drop_last,
+                         valid_label_columns=valid_label_columns, generator=generator, seed=seed)
+        if keys is None:
+            from ..relevance import class_keys
+
+            keys = class_keys()
+        self.share = share
+        self.pools = rows_by_key(dataset, keys, min_rows=batch_size) if share > 0 else {}
+
+    def __iter__(self):
+        if not self.pools:
+            yield from super().__iter__()
+            return
+        g = torch.Generator()
+        g.manual_seed(self.seed + self.epoch)
+        perm = torch.randperm(self.n, generator=g).tolist()
+        keys = list(self.pools)
+        walks = {k: [] for k in keys}  # each key's rows, in a fresh order whenever used up
+        start = 0
+        for _ in range(len(self)):
+            if torch.rand(1, generator=g).item() < self.share:
+                k = keys[int(torch.randint(len(keys), (1,), generator=g))]
+                if len(walks[k]) < self.batch_size:
+                    pool = self.pools[k]
+                    walks[k] = [pool[i] for i in torch.randperm(len(pool), generator=g).tolist()]
+                batch, walks[k] = walks[k][:self.batch_size], walks[k][self.batch_size:]
+            else:
+                batch, start = perm[start:start + self.batch_size], start + self.batch_size
+                if len(batch) < self.batch_size and self.drop_last:
+                    return
+            yield sorted(batch, key=lambda i: self.lengths[i])
+
+
+def with_class_batches(trainer_cls, share: float):
+    """``trainer_cls`` (a sentence-transformers trainer) whose training batches come from
+    ``ClassBatchSampler`` at ``share``; validation batches stay random, so the validation loss
+    keeps its meaning across runs."""
+
+    class ClassBatchTrainer(trainer_cls):
+        def get_batch_sampler(self, dataset, batch_size, drop_last, valid_label_columns=None, generator=None,
+                              seed=0):
+            if dataset is not self.train_dataset:
+                return super().get_batch_sampler(dataset, batch_size, drop_last, valid_label_columns, generator, seed)
+            return ClassBatchSampler(dataset, batch_size, drop_last, valid_label_columns, generator, seed, share=share)
+
+    return ClassBatchTrainer

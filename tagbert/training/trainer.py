@@ -194,9 +194,14 @@ def build_trainer(cfg: RunConfig, run: RunFolder, *, world: int = 1, is_main: bo
                                                    "highway=primary;lanes=3;oneway=yes"]}]
     args = _training_args(SentenceTransformerTrainingArguments, run, cfg.train, per_device_batch(cfg.train, world),
                           val_ds, progress)
-    trainer = SentenceTransformerTrainer(model=model, args=args, train_dataset=train_ds, eval_dataset=val_ds,
-                                         evaluator=_evaluator(run, cfg) if val_ds is not None else None,
-                                         loss=build_loss(model, cfg, world), callbacks=list(callbacks))
+    trainer_cls = SentenceTransformerTrainer
+    if cfg.train.class_batches > 0:
+        from .sampler import with_class_batches
+
+        trainer_cls = with_class_batches(SentenceTransformerTrainer, cfg.train.class_batches)
+    trainer = trainer_cls(model=model, args=args, train_dataset=train_ds, eval_dataset=val_ds,
+                          evaluator=_evaluator(run, cfg) if val_ds is not None else None,
+                          loss=build_loss(model, cfg, world), callbacks=list(callbacks))
     return trainer, model, val_ds is not None
 
 
