@@ -17,7 +17,6 @@ the length-sorted bench loop's share scaled by the two step times (same batch co
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 import time
 from pathlib import Path

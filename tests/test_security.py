@@ -518,7 +518,7 @@ def test_config_strings_and_data_cannot_move_writes_outside_out_dir(sandbox):
     out = os.path.relpath(sandbox.out, sandbox.cwd)
     cfg_file = inputs / "run.yaml"
     cfg_file.write_text(json.dumps({
-        "data": {"out_dir": out, "inputs": [f"../cwd/../../../in/../in/tiny.osm"]},
+        "data": {"out_dir": out, "inputs": ["../cwd/../../../in/../in/tiny.osm"]},
         "relevance": {"file": "../../../in/keys.txt", "extra": ["../../*", "/etc/*"], "keep": ["..\\x"]},
         "tokenizer": {"vocab_size": 60, "min_frequency": 1, "heldout_fraction": 0.0},
         "pairs": {"pairs_per_group": 2, "val_fraction": 0.0},
