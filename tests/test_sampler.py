@@ -3,6 +3,7 @@ import random
 
 from datasets import Dataset
 
+from tagbert.tags import serialize
 from tagbert.training.sampler import ClassBatchSampler, LengthSortedBatchSampler, row_lengths, rows_by_key
 
 
@@ -68,6 +69,8 @@ def test_rows_by_key_reads_the_anchor_keys():
     assert pools["shop"] == [i for i, a in enumerate(anchors) if a.startswith("shop=")]
     assert pools["cuisine"] == pools["amenity"] == [i for i, a in enumerate(anchors) if "cuisine" in a]
     assert " PH off" not in rows_by_key(ds, [" PH off"])  # a piece of a value names no key
+    escaped = serialize({"name": "Joe;shop=books", "amenity": "bar"})  # 'name=Joe\\;shop=books;amenity=bar'
+    assert set(rows_by_key(Dataset.from_dict({"anchor": [escaped]}), ["shop", "amenity"])) == {"amenity"}
     small = rows_by_key(ds, ["shop", "highway"], min_rows=len(pools["shop"]) + 1)
     assert "shop" not in small or len(pools["highway"]) > len(pools["shop"])
 
