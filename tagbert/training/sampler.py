@@ -39,14 +39,22 @@ class LengthSortedBatchSampler(DefaultBatchSampler):
     def __len__(self) -> int:
         return self.n // self.batch_size if self.drop_last else math.ceil(self.n / self.batch_size)
 
-    def __iter__(self):
+    def _random_batches(self, g: torch.Generator):
+        """The epoch's random batches, unsorted: one permutation drawn from ``g`` now, cut into
+        batches (a short last one dropped with ``drop_last``)."""
+        perm = torch.randperm(self.n, generator=g).tolist()
+        batches = [perm[s:s + self.batch_size] for s in range(0, self.n, self.batch_size)]
+        if batches and len(batches[-1]) < self.batch_size and self.drop_last:
+            batches.pop()
+        return iter(batches)
+
+    def _epoch_generator(self) -> torch.Generator:
         g = torch.Generator()
         g.manual_seed(self.seed + self.epoch)
-        perm = torch.randperm(self.n, generator=g).tolist()
-        for start in range(0, self.n, self.batch_size):
-            batch = perm[start:start + self.batch_size]
-            if len(batch) < self.batch_size and self.drop_last:
-                return
+        return g
+
+    def __iter__(self):
+        for batch in self._random_batches(self._epoch_generator()):
             yield sorted(batch, key=lambda i: self.lengths[i])
 
 
@@ -96,12 +104,10 @@ class ClassBatchSampler(LengthSortedBatchSampler):
         if not self.pools:
             yield from super().__iter__()
             return
-        g = torch.Generator()
-        g.manual_seed(self.seed + self.epoch)
-        perm = torch.randperm(self.n, generator=g).tolist()
+        g = self._epoch_generator()
+        random_batches = self._random_batches(g)
         keys = list(self.pools)
         walks = {k: [] for k in keys}  # each key's rows, in a fresh order whenever used up
-        start = 0
         for _ in range(len(self)):
             if torch.rand(1, generator=g).item() < self.share:
                 k = keys[int(torch.randint(len(keys), (1,), generator=g))]
@@ -110,8 +116,8 @@ class ClassBatchSampler(LengthSortedBatchSampler):
                     walks[k] = [pool[i] for i in torch.randperm(len(pool), generator=g).tolist()]
                 batch, walks[k] = walks[k][:self.batch_size], walks[k][self.batch_size:]
             else:
-                batch, start = perm[start:start + self.batch_size], start + self.batch_size
-                if len(batch) < self.batch_size and self.drop_last:
+                batch = next(random_batches, None)
+                if batch is None:
                     return
             yield sorted(batch, key=lambda i: self.lengths[i])
 
