@@ -16,6 +16,11 @@
 #   whether 20 pairs per group beat tagbert-base's 4 on a planet of groups; the learning rate at this
 #   batch with train.scale 10 (the authors' 1e-3 went with their loss's default scale, 20). Run
 #   `tagbert eval` on the result beside tagbert-base before you trust it.
+# - train.class_batches stays off, as in configs/base.yaml. At batch 128 it lifted POI retrieval
+#   past 0.95 and cost invariance to irrelevant tags (docs/results.md, the sixteenth candidate). It
+#   exists because a random batch of 128 seldom holds two values of one key: on tagbert-base's pairs
+#   it holds about 2 restaurants with a cuisine, where a batch of 5120 holds about 78. Whether a
+#   batch this large separates class values without it is not measured.
 data:
   inputs: [bundled:helsinki]          # list your countries or the planet here
   out_dir: runs/gpu
