@@ -34,6 +34,8 @@
 #   (mini-batch 32, so padding follows each mini-batch's own longest text), 1,200 steps with 5%
 #   warm-up: about 1.5 s per step alone on this 2-core machine, 31 minutes for the shipped run, with
 #   5 minutes of `tagbert prepare` before it. 2,000 steps were tried and not shipped (docs/results.md).
+#   train.class_batches (0.3, at 1,200 and 2,400 steps) lifts POI retrieval past 0.95 and costs
+#   invariance to brands and import tags, so it stays off here (docs/results.md, #26 candidates).
 data:
   inputs: [bundled:helsinki]
   out_dir: runs/base
