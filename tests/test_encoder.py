@@ -69,7 +69,7 @@ def test_toy_downstream_example_runs_both_ways(untrained_model, bundled_tagsets_
     from pathlib import Path
 
     spec = importlib.util.spec_from_file_location(
-        "toy_downstream", Path(__file__).resolve().parent.parent / "benchmarks" / "toy_downstream.py")
+        "toy_downstream", Path(__file__).resolve().parent.parent / "eval" / "toy_downstream.py")
     toy = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(toy)
     items, classes = toy.road_elements(str(bundled_tagsets_path), 4)

@@ -425,8 +425,8 @@ S("a", trust_remote_code=False)
 
 
 def test_no_source_file_unpickles():
-    files = [p for d in ("tagbert", "benchmarks", "scripts") for p in sorted((ROOT / d).rglob("*.py"))]
-    assert any(p.name == "model.py" for p in files) and any(p.parent.name == "benchmarks" for p in files)
+    files = [p for d in ("tagbert", "eval", "scripts") for p in sorted((ROOT / d).rglob("*.py"))]
+    assert any(p.name == "model.py" for p in files) and any(p.parent.name == "eval" for p in files)
     problems = [msg for p in files for msg in unsafe_calls(p.read_text(encoding="utf-8"), str(p.relative_to(ROOT)))]
     assert problems == []
 

@@ -25,7 +25,7 @@ def installed(tmp_path_factory):
     [wheel] = list((tmp / "dist").glob("tagbert-*.whl"))
     names = set(zipfile.ZipFile(wheel).namelist())
     for shipped in ("tagbert/configs/base.yaml", "tagbert/configs/tiny.yaml", "tagbert/model_cards/tagbert.md",
-                    "tagbert/panels/heatmap.txt", "tagbert/models/tagbert-base/model.safetensors",
+                    "tagbert/resources/panels/heatmap.txt", "tagbert/models/tagbert-base/model.safetensors",
                     "tagbert/models/tagbert-base/onnx/model.onnx", "tagbert/resources/presets.json.gz"):
         assert shipped in names, shipped
     site = tmp / "site"

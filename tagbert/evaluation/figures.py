@@ -13,10 +13,10 @@ from ..tags import Tagset, parse, serialize
 from .metrics import primary_feature, unit
 
 def _panel_file() -> Path:
-    """benchmarks/panels/heatmap.txt of the checkout, shipped as ``tagbert.panels`` (setup.py)."""
+    """tagbert/resources/panels/heatmap.txt, read as package data like the other resources."""
     from importlib import resources
 
-    return Path(str(resources.files("tagbert.panels").joinpath("heatmap.txt")))
+    return Path(str(resources.files("tagbert.resources").joinpath("panels", "heatmap.txt")))
 
 
 DEFAULT_PANEL = [
@@ -28,7 +28,7 @@ DEFAULT_PANEL = [
 
 
 def read_panel(path: str | Path | None = None) -> list[str]:
-    """The heat-map panel: one tagset a line of ``path`` (default benchmarks/panels/heatmap.txt, or a
+    """The heat-map panel: one tagset a line of ``path`` (default tagbert/resources/panels/heatmap.txt, or a
     built-in panel where that file is missing); ``#`` lines are comments."""
     p = Path(path) if path is not None else _panel_file()
     if path is not None and not p.is_file():

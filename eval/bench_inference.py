@@ -2,7 +2,7 @@
 and throughput, for tagbert on ONNX Runtime (the default backend), tagbert on PyTorch
 (``--backend torch``), ONNX Runtime with dynamic int8 weights, and all-MiniLM-L6-v2.
 
-    python benchmarks/bench_inference.py [--model tagbert-base] [--n 2048] [--pairs runs/base/pairs] [--reps 3]
+    python eval/bench_inference.py [--model tagbert-base] [--n 2048] [--pairs runs/base/pairs] [--reps 3]
 
 Start-up: the median wall time of ``--reps`` runs of each command, as a user types it
 (``tagbert embed "lanes=2;oneway=yes"``, a repeated ``tagbert neighbors`` query whose index is

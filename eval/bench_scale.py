@@ -27,8 +27,8 @@ distributed). Relevant groups grow with N (base x extra), so the pairs do too.
 example ``git archive`` of the commit before the streaming rewrite) at sizes up to
 ``--baseline-max``, in the same run, for a memory comparison.
 
-    nice -n 19 .venv/bin/python benchmarks/bench_scale.py --sizes 100000 1000000 --out bench_scale
-    nice -n 19 .venv/bin/python benchmarks/bench_scale.py --sizes 100000 1000000 10000000
+    nice -n 19 .venv/bin/python eval/bench_scale.py --sizes 100000 1000000 --out bench_scale
+    nice -n 19 .venv/bin/python eval/bench_scale.py --sizes 100000 1000000 10000000
 
 The machine is often shared: the load average is printed with the numbers.
 """

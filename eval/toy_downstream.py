@@ -6,7 +6,7 @@ transformer over the per-element tag embeddings predicts each element's road cla
 value, the most common classes). The road class tag is removed from the input, so the model must
 infer it from the other tags (lanes, maxspeed, surface, sidewalk, ...).
 
-    python benchmarks/toy_downstream.py --model runs/quickstart/model [--steps 30]
+    python eval/toy_downstream.py --model runs/quickstart/model [--steps 30]
 """
 from __future__ import annotations
 

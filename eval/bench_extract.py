@@ -16,8 +16,8 @@ for each (all objects in the file: every tool reads all of them), each one's tim
 the DuckDB reader's (2 threads), and both readers' peak memory in a fresh process. It checks that
 both readers wrote byte-identical Parquet files. osmium-tool rows are left out if it is missing.
 
-    .venv/bin/python benchmarks/bench_extract.py                 # 100 copies: 3.0 M objects, 68 MB
-    .venv/bin/python benchmarks/bench_extract.py --copies 300    # 9.0 M objects
+    .venv/bin/python eval/bench_extract.py                 # 100 copies: 3.0 M objects, 68 MB
+    .venv/bin/python eval/bench_extract.py --copies 300    # 9.0 M objects
 
 The machine is often shared: the load average is printed with the numbers.
 """
@@ -58,7 +58,7 @@ def build_bench_pbf(src: Path, dest: Path, copies: int) -> Path:
     max_id = max(x[0] for x in nodes + ways + rels)
     stride = 10 ** len(str(max_id))
     header = osmium.io.Header()
-    header.set("generator", f"tagbert benchmarks/bench_extract.py ({copies} x {src.name})")
+    header.set("generator", f"tagbert eval/bench_extract.py ({copies} x {src.name})")
     with atomic_path(dest) as tmp:  # a temporary name, renamed to dest when complete
         out = osmium.io.File(str(tmp), "pbf")  # explicit format: the temporary name ends in .tmp
         with osmium.SimpleWriter(out, overwrite=True, header=header) as w:

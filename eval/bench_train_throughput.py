@@ -3,7 +3,7 @@ batches, ``loss.backward()``, ``AdamW.step()``) beside the real trainer (``tagbe
 exactly what ``pretrain`` runs), in the same run, as seconds per step, tokens/s and a share of the
 machine's own float32 matrix-multiply rate.
 
-    python benchmarks/bench_train_throughput.py [--config configs/base.yaml] [--steps 6] [--batch N] [--set K=V]
+    python eval/bench_train_throughput.py [--config configs/base.yaml] [--steps 6] [--batch N] [--set K=V]
 
 It needs the run's tokenizer and pairs (``tagbert prepare --config CONFIG``). The bench loop runs
 for each batching (random rows, and rows sorted by length inside each batch as the trainer's

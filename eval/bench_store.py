@@ -1,6 +1,6 @@
 """Embedding-store scale check: write, open and look up a store of N synthetic tagsets.
 
-    python benchmarks/bench_store.py [--n 1000000] [--path /tmp/tagbert-store-bench.parquet]
+    python eval/bench_store.py [--n 1000000] [--path /tmp/tagbert-store-bench.parquet]
 """
 from __future__ import annotations
 

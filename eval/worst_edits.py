@@ -1,7 +1,7 @@
 """The worst-kept edits of one model: per edit type, the mean cosine by tagset size and the
 bases that moved most, on the held-out bases that ``tagbert eval`` uses (same seed and cap).
 
-    python benchmarks/worst_edits.py --run runs/base --model tagbert-base brand_added name_changed
+    python eval/worst_edits.py --run runs/base --model tagbert-base brand_added name_changed
 """
 from __future__ import annotations
 

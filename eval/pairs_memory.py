@@ -3,8 +3,8 @@ stage of the streaming build runs (pass 1 over the corpus, the DuckDB sort into 
 counts, sampling split by split; "after_X" is the time between stage X and the next), and what the
 capped sampler state holds.
 
-    python benchmarks/bench_scale.py --sizes 10000000 --out /tmp/scale --keep   # makes the corpus
-    python benchmarks/pairs_memory.py /tmp/scale/n10000000/tagsets.parquet --memory-limit 512MB
+    python eval/bench_scale.py --sizes 10000000 --out /tmp/scale --keep   # makes the corpus
+    python eval/pairs_memory.py /tmp/scale/n10000000/tagsets.parquet --memory-limit 512MB
 
 One pair per group with hard negatives, as bench_scale.py times it.
 """

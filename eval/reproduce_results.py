@@ -1,7 +1,7 @@
 """Reproduce an evaluation table of docs/results.md: a trained model against the baselines.
 
-    python benchmarks/reproduce_results.py                       # runs/quickstart/model vs the four baselines
-    python benchmarks/reproduce_results.py --models runs/x/model minilm --run runs/x -o runs/x/eval
+    python eval/reproduce_results.py                       # runs/quickstart/model vs the four baselines
+    python eval/reproduce_results.py --models runs/x/model minilm --run runs/x -o runs/x/eval
 
 Runs ``tagbert eval MODEL... -o OUT --run RUN`` (see ``tagbert eval --help``) and prints the path of
 report.md (Markdown tables, models as columns) and the wall time.

@@ -7,8 +7,8 @@ the two trees ``--repeat`` times, so that load on a shared machine hits both ali
 and the ratio. Both trees must write the same bytes (``tests/test_scale.py``); this only times.
 
     git worktree add /tmp/tagbert-before <commit>
-    .venv/bin/python benchmarks/bench_pairs.py --baseline /tmp/tagbert-before
-    .venv/bin/python benchmarks/bench_pairs.py --baseline /tmp/tagbert-before --config configs/base.yaml
+    .venv/bin/python eval/bench_pairs.py --baseline /tmp/tagbert-before
+    .venv/bin/python eval/bench_pairs.py --baseline /tmp/tagbert-before --config configs/base.yaml
 
 ``--config`` takes a run config's ``pairs`` section and, where it asks for generated irrelevant
 tags, the generator of its ``data`` section (as ``tagbert prepare`` does); without it,

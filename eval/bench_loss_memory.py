@@ -1,7 +1,7 @@
 """Peak memory of one training step: CachedGroupMaskedMNRL vs GroupMaskedMNRL at the same batch.
 
-    .venv/bin/python benchmarks/bench_loss_memory.py                       # batch 5120, mini-batch 256
-    .venv/bin/python benchmarks/bench_loss_memory.py --negatives --max-gb 16
+    .venv/bin/python eval/bench_loss_memory.py                       # batch 5120, mini-batch 256
+    .venv/bin/python eval/bench_loss_memory.py --negatives --max-gb 16
 
 The model is the tagbert shape (BERT, hidden 144, 2 layers, 4 heads, intermediate 576, vocab 8000,
 dropout 0.1, [CLS] pooling); inputs are random token ids, 16-32 tokens per tagset (padded to 32),
