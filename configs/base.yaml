@@ -17,7 +17,7 @@
 #   an epoch, so more distinct groups teach more than repeats); positives get generated irrelevant
 #   tags (at most 4 per text: tokens are what a CPU step pays for), anchors too; one-edit hard
 #   negatives favour road/lane and POI keys 4:1 and edit numbers to their neighbors.
-#   (pairs.swap_names 0.3 was tried for a third release and not shipped: docs/results.md.)
+#   (pairs.swap_names 0.3 was tried for a third release and not shipped: docs/history.md.)
 # - tokenizer: 12,000 tokens; tags whose value is a number or yes/no are single tokens
 #   (tokenizer.whole_tags: numbers: `lanes=2`, `maxspeed=50`, `oneway=yes`), because the first
 #   release, with `lanes=` and `2` as separate tokens, learnt to ignore every number (lanes=2 vs 3
@@ -33,9 +33,9 @@
 #   default, leaves one-edit negatives at cosine 0.75; at 10 that gap still has gradient); batch 128
 #   (mini-batch 32, so padding follows each mini-batch's own longest text), 1,200 steps with 5%
 #   warm-up: about 1.5 s per step alone on this 2-core machine, 31 minutes for the shipped run, with
-#   5 minutes of `tagbert prepare` before it. 2,000 steps were tried and not shipped (docs/results.md).
+#   5 minutes of `tagbert prepare` before it. 2,000 steps were tried and not shipped (docs/history.md).
 #   train.class_batches (0.3, at 1,200 and 2,400 steps) lifts POI retrieval past 0.95 and costs
-#   invariance to brands and import tags, so it stays off here (docs/results.md, #26 candidates).
+#   invariance to brands and import tags, so it stays off here (docs/history.md, #26 candidates).
 data:
   inputs: [bundled:helsinki]
   out_dir: runs/base

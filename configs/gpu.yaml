@@ -9,7 +9,7 @@
 #
 # What is measured here and what is not (docs/results.md, "A GPU recipe"):
 # - measured, on this project's 2-core CPU: the data, tokenizer and loss choices below, at
-#   tagbert-base's scale (2 layers, batch 128, 1,200 steps), as the releases in docs/results.md
+#   tagbert-base's scale (2 layers, batch 128, 1,200 steps), as the releases in docs/history.md
 #   measured them; and that this config's step runs and fits in memory at the 1024 mini-batch
 #   (a few steps with the batch scaled down by --set, in fp32: a CPU ignores fp16);
 # - not measured: 6 layers, batch 5120, 4 epochs or fp16 together with these choices, on any data;
@@ -17,7 +17,7 @@
 #   batch with train.scale 10 (the authors' 1e-3 went with their loss's default scale, 20). Run
 #   `tagbert eval` on the result beside tagbert-base before you trust it.
 # - train.class_batches stays off, as in configs/base.yaml. At batch 128 it lifted POI retrieval
-#   past 0.95 and cost invariance to irrelevant tags (docs/results.md, the sixteenth candidate). It
+#   past 0.95 and cost invariance to irrelevant tags (docs/history.md, the sixteenth candidate). It
 #   exists because a random batch of 128 seldom holds two values of one key: on tagbert-base's pairs
 #   it holds about 2 restaurants with a cuisine, where a batch of 5120 holds about 78. Whether a
 #   batch this large separates class values without it is not measured.
