@@ -1,6 +1,6 @@
 """The tree shows the architecture (docs/architecture.md): each subpackage imports only the layers
 below it, no module imports another's private names, there are no import cycles (imports inside
-functions included), and no module is long enough to hide several jobs."""
+functions included), and no module or function is long enough to hide several jobs."""
 from __future__ import annotations
 
 import ast
@@ -14,8 +14,9 @@ PACKAGE = Path(__file__).resolve().parent.parent / "tagbert"
 # lower layers first; a module may import its own layer and the layers before it
 LAYERS = ("core", "synth", "data", "inference", "evaluation", "training", "entry")
 ENTRY = {"tagbert", "tagbert.cli", "tagbert.pretrain"}  # the API facade and the two entry points
-CORE_PACKAGES = {"config"}  # subpackages that belong to the core layer (tagbert/config/)
-MAX_LINES = 400
+CORE_PACKAGES = {"config", "files"}  # subpackages that belong to the core layer (tagbert/config/, tagbert/files/)
+MAX_LINES = 300
+MAX_FUNCTION_LINES = 60  # from the def line to the last line, docstring included
 MAX_TOP_LEVEL = 12
 
 
@@ -109,6 +110,23 @@ def test_modules_are_short():
     assert not long, long
 
 
+def long_functions(modules: dict[str, Path]) -> dict[str, int]:
+    """``module.function: lines`` of every function (methods and nested ones too) over the limit."""
+    out = {}
+    for m, p in modules.items():
+        for node in ast.walk(ast.parse(p.read_text(encoding="utf-8"))):
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                n = node.end_lineno - node.lineno + 1
+                if n > MAX_FUNCTION_LINES:
+                    out[f"{m}.{node.name}:{node.lineno}"] = n
+    return out
+
+
+def test_functions_are_short():
+    long = long_functions(MODULES)
+    assert not long, long
+
+
 def test_few_top_level_modules():
     top = sorted(p.name for p in PACKAGE.glob("*.py"))
     assert len(top) <= MAX_TOP_LEVEL, top
@@ -133,3 +151,15 @@ def test_the_checker_sees_a_cycle_and_an_upward_import(tmp_path, monkeypatch):
         test_no_import_cycles()
     with pytest.raises(AssertionError, match="_private"):
         test_no_private_names_cross_modules()
+
+
+def test_the_checker_sees_a_long_function(tmp_path, monkeypatch):
+    # the length rule must be able to fail: a method a line over the limit fails, a function at it passes
+    body = [f"    x{i} = {i}" for i in range(MAX_FUNCTION_LINES - 1)]
+    lines = ["def at_limit():", *body, "", "class C:", "    def over(self):", *("    " + b for b in body), "        pass"]
+    (tmp_path / "long.py").write_text("\n".join(lines) + "\n")
+    over = f"tagbert.long.over:{lines.index('    def over(self):') + 1}"
+    monkeypatch.setattr(sys.modules[__name__], "MODULES", {"tagbert.long": tmp_path / "long.py"}, raising=False)
+    with pytest.raises(AssertionError, match=f"'{over}': {MAX_FUNCTION_LINES + 1}"):
+        test_functions_are_short()
+    assert long_functions({"tagbert.long": tmp_path / "long.py"}) == {over: MAX_FUNCTION_LINES + 1}
