@@ -31,7 +31,7 @@ import tarfile
 import tempfile
 from pathlib import Path
 
-from tagbert.io import atomic_path, write_text
+from tagbert.files.atomic import atomic_path, write_text
 from tagbert.relevance import KeyMatcher
 from tagbert.synth.presets import Field
 

@@ -67,7 +67,7 @@ def main() -> int:
         if not need.is_file():
             print(f"release_base: {need} not found (train and evaluate first: scripts/train_base.sh)", file=sys.stderr)
             return 1
-    from tagbert.io import atomic_path
+    from tagbert.files.atomic import atomic_path
     from tagbert.inference.onnx_encoder import GRAPH_DIR, build_graph
 
     metrics = json.loads((evald / "metrics.json").read_text(encoding="utf-8"))

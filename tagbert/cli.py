@@ -10,7 +10,7 @@ import json
 import sys
 from pathlib import Path
 
-from .checks import check_input_file, check_input_folder, check_output_file, check_output_folder
+from .files.rules import check_input_file, check_input_folder, check_output_file, check_output_folder
 from .errors import InputError, TagbertError, error_line
 
 

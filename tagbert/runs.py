@@ -95,7 +95,7 @@ class RunFolder:
         """Write the run's effective key patterns (those of its relevance config, with the invented
         import namespaces of ``data.coined_imports``: ``tagbert.synth.coined.run_relevance_patterns``),
         so the run keeps its meaning of "relevant"."""
-        from .io import write_text
+        from .files.atomic import write_text
 
         header = "# irrelevant-key patterns this run was prepared with (tagbert prepare); '!' = always relevant\n"
         write_text(self.relevance, header + "".join(p + "\n" for p in patterns))

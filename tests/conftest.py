@@ -5,7 +5,7 @@ from pathlib import Path
 
 import pytest
 
-from tagbert.io import bundled_osm_files
+from tagbert.files.bundled import bundled_osm_files
 
 
 def _bundled(name: str) -> Path:

@@ -24,9 +24,9 @@ import numpy as np
 import pyarrow.parquet as pq
 import pytest
 
-import tagbert.io as tio
+import tagbert.files.atomic as tio
 from tagbert.errors import InputError
-from tagbert.io import atomic_path
+from tagbert.files.atomic import atomic_path
 
 # an ordinary failure (a full disk) and Ctrl-C (a BaseException, not an Exception)
 EXCEPTIONS = [pytest.param(OSError, id="OSError"), pytest.param(KeyboardInterrupt, id="KeyboardInterrupt")]
@@ -570,7 +570,7 @@ def test_sigkill_between_the_two_folder_renames(tmp_path, small_tagsets):
     build_pairs(small_tagsets[0], dest)
     pid = run_child(f"""
 import os, signal
-import tagbert.io as tio
+import tagbert.files.atomic as tio
 from tagbert.data.pairs import build_pairs
 tio._exchange = lambda a, b: False
 real, calls = os.replace, []

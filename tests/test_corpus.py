@@ -7,7 +7,7 @@ from tagbert.data.corpus import SYNTHETIC, read_sources, write_corpus
 from tagbert.errors import InputError
 from tagbert.data.extract import extract_tagsets
 from tagbert.data.tagsets import iter_tagsets, read_tagsets
-from tagbert.io import expand_inputs
+from tagbert.files.bundled import expand_inputs
 from tagbert.relevance import KeyMatcher
 
 

@@ -203,7 +203,7 @@ needs_duckdb = pytest.mark.skipif(not ex_duckdb.available(), reason="duckdb / du
 @pytest.mark.parametrize("names", [["helsinki.osm.pbf"], ["southeast-finland.osm.pbf"],
                                    ["helsinki.osm.pbf", "southeast-finland.osm.pbf"]])
 def test_duckdb_reader_equals_pyosmium_reader(names, tmp_path):
-    from tagbert.io import bundled_osm_files
+    from tagbert.files.bundled import bundled_osm_files
 
     paths = [p for n in names for p in bundled_osm_files() if p.name == n]
     used_d, used_p = {}, {}

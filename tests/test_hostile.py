@@ -3,7 +3,7 @@ test_cli_errors.py: each case runs ``tagbert.cli.main`` in-process and checks ex
 ``tagbert <command>: error: ...`` line naming the problem, no traceback, and that no file the
 command did not write is lost.
 
-* every command that writes a folder follows one rule (``tagbert.io.check_replaceable``);
+* every command that writes a folder follows one rule (``tagbert.files.rules.check_replaceable``);
 * DuckDB's errors (corrupt input, bad ``--memory-limit``, unusable ``--temp-dir``) are one line;
 * tagset rows are checked at every reader (unequal lists, nulls);
 * the neighbor index checks its own files, and a damaged cache entry is rebuilt;
@@ -133,7 +133,7 @@ def test_every_folder_writer_names_its_kind():
 def test_library_writers_follow_the_rule(tmp_path):
     """The folder writers without a command of their own (a TagEncoder's save, the training's
     model folder) go through the same helper."""
-    from tagbert.io import atomic_path
+    from tagbert.files.atomic import atomic_path
 
     (tmp_path / "m").mkdir()
     (tmp_path / "m" / "notes.txt").write_text("mine")
@@ -443,7 +443,7 @@ def test_full_disk_while_saving_a_checkpoint(tmp_path):
 
 
 def test_full_disk_while_saving_the_model_keeps_the_old_one(tmp_path):
-    from tagbert.io import atomic_path
+    from tagbert.files.atomic import atomic_path
 
     model = tmp_path / "model"
     with atomic_path(model, is_dir=True, kind="model") as tmp:

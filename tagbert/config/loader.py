@@ -171,7 +171,7 @@ def _read_yaml(p: Path) -> dict:
 
 
 def save_config(cfg: Any, path: str | Path) -> None:
-    from ..io import write_text
+    from ..files.atomic import write_text
 
     write_text(path, yaml.safe_dump(to_dict(cfg), sort_keys=False))
 

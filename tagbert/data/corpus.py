@@ -27,7 +27,7 @@ from ..config import DataConfig
 from ..errors import InputError
 from .extract import extract_tagsets
 from .tagsets import SCHEMA, merge_tagsets, read_tagsets, write_tagsets
-from ..io import expand_inputs
+from ..files.bundled import expand_inputs
 from ..tags import Tagset
 
 SOURCE_COLUMN = "source"

@@ -23,9 +23,10 @@ from pathlib import Path
 
 import pyarrow as pa
 
-from ..checks import check_input_file
+from ..files.rules import check_input_file
 from ..errors import InputError, ResourceError
-from ..io import atomic_path, expand_inputs
+from ..files.atomic import atomic_path
+from ..files.bundled import expand_inputs
 from .tagsets import (SCHEMA, Canonical, input_names, iter_tagset_batches, open_tagsets, table_metadata,
                       tagsets_table, write_tagsets)
 

@@ -114,7 +114,7 @@ def session(*, threads: int | None = None, memory_limit: str = DEFAULT_MEMORY_LI
     :class:`DuckDBFailed` naming ``reading`` (the input DuckDB reads)."""
     import duckdb
 
-    from ..io import scratch_dir
+    from ..files.atomic import scratch_dir
 
     check_options(memory_limit=memory_limit, temp_directory=temp_directory)
     with scratch_dir("tagbert-duckdb", temp_directory) as tmp:

@@ -33,7 +33,7 @@ from pathlib import Path
 
 from ..config import PairsConfig
 from ..errors import InputError
-from ..io import atomic_path
+from ..files.atomic import atomic_path
 from ..relevance import KeyMatcher
 from ..runs import pair_files  # the pair-file layout lives in runs.py
 from ..tags import Tagset, serialize
@@ -248,7 +248,8 @@ def build_pairs(tagsets_path: str | Path, out_dir: str | Path, cfg: PairsConfig 
         from ..synth.irrelevant import IrrelevantTagGenerator
 
         generator = IrrelevantTagGenerator(matcher)
-    from ..io import check_replaceable, scratch_dir
+    from ..files.atomic import scratch_dir
+    from ..files.rules import check_replaceable
 
     open_tagsets(tagsets_path)  # a bad input, option or output fails here, before any work
     ddb.check_options(memory_limit=memory_limit, temp_directory=temp_directory)

@@ -44,7 +44,7 @@ def prepare(cfg: RunConfig, *, progress: bool = True, overwrite: bool = False) -
     from ..synth.coined import run_relevance_patterns
     from .tokenizer import train_tokenizer
 
-    from ..io import check_replaceable
+    from ..files.rules import check_replaceable
 
     run = RunFolder.of(cfg)
     for folder, kind in ((run.tokenizer, "tokenizer"), (run.pairs, "pairs")):  # before any work

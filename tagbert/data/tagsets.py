@@ -20,9 +20,10 @@ from pathlib import Path
 
 import pyarrow as pa
 
-from ..checks import check_input_file
+from ..files.rules import check_input_file
 from ..errors import InputError
-from ..io import OSM_SUFFIXES, atomic_path
+from ..files.atomic import atomic_path
+from ..files.bundled import OSM_SUFFIXES
 from ..tags import Tagset
 
 COLUMNS = ("keys", "values", "count", "nodes", "ways", "relations")

@@ -37,7 +37,7 @@ from pathlib import Path
 
 from ..config import TokenizerConfig
 from ..errors import InputError
-from ..io import atomic_path, write_text
+from ..files.atomic import atomic_path, write_text
 from ..splits import in_share
 from ..tags import serialize
 from .pretokenize import build_pre_tokenizer, class_tag_tokens, respell_rare_class_tags
@@ -195,7 +195,7 @@ def train_tokenizer(tagsets_path: str | Path, out_dir: str | Path, cfg: Tokenize
 
     Deterministic: the same tagsets and config give a byte-identical folder in any process
     (see :func:`train_wordpiece` for the tie-break)."""
-    from ..io import check_replaceable
+    from ..files.rules import check_replaceable
 
     check_replaceable(out_dir, "tokenizer", overwrite=overwrite)  # before the training, not after
     from tokenizers import models, processors

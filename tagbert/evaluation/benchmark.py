@@ -9,7 +9,7 @@ import random
 from pathlib import Path
 
 from ..errors import InputError
-from ..io import write_text
+from ..files.atomic import write_text
 from .data import load_run, real_part, run_matcher
 from .evaluators import (SUITES, ClassSeparation, Evaluator, Figures, Generalisation, LinearProbes, Neighbors,
                          PoiRetrieval, Retrieval, Sensitivity)

@@ -8,7 +8,8 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
-from ..io import read_jsonl, save_figure
+from ..files.atomic import save_figure
+from ..files.jsonl import read_jsonl
 from ..tags import Tagset, parse, serialize
 from .metrics import primary_feature, unit
 

@@ -46,7 +46,7 @@ def build_generalisation(run_dir: str | Path, data, matcher: KeyMatcher, *, max_
                          seed: int = 0, extracts: list[str] | None = None) -> GeneralisationData:
     """The evaluation sets of a run (``data`` is the run's :class:`~tagbert.evaluation.data.RunData`)."""
     from ..config import load_config
-    from ..io import bundled_osm_files, expand_inputs
+    from ..files.bundled import bundled_osm_files, expand_inputs
     from ..runs import RunFolder
 
     run = RunFolder.at(run_dir)

@@ -42,7 +42,7 @@ def read_tagset_lines(path: str | Path) -> Iterator[Tagset]:
         data = sys.stdin.buffer.read()
         name = "<stdin>"
     else:
-        from ..checks import check_input_file
+        from ..files.rules import check_input_file
 
         p = check_input_file(path, "a file of tagsets")
         data, name = p.read_bytes(), str(p)
@@ -152,7 +152,7 @@ FORMATS = ("json", "jsonl", "npy", "parquet")
 def write_embeddings(vectors: np.ndarray, texts: list[str], fmt: str, output: str | None) -> None:
     """json: one JSON array per line; jsonl: {"tagset", "embedding"} per line; npy: a float32
     (n, d) array (needs --output); parquet: an embedding store (needs --output, see store.py)."""
-    from ..io import atomic_path, write_text
+    from ..files.atomic import atomic_path, write_text
 
     if fmt not in FORMATS:
         raise InputError(f"unknown format {fmt!r}; choose one of {', '.join(FORMATS)}")

@@ -112,7 +112,7 @@ class TagEncoder(nn.Module):
     def save_pretrained(self, path: str | Path) -> Path:
         """Write a sentence-transformers folder (safetensors), atomically, in the layout that
         SDTagNet's environment loads too (:mod:`tagbert.inference.portable`)."""
-        from ..io import atomic_path
+        from ..files.atomic import atomic_path
         from .portable import write_portable
 
         with atomic_path(path, is_dir=True, kind="model") as tmp:

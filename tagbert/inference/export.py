@@ -39,7 +39,7 @@ def export_onnx(model_path: str | Path, output: str | Path, *, opset: int = 17) 
     import torch
 
     from .encoder import TagEncoder
-    from ..io import atomic_path
+    from ..files.atomic import atomic_path
 
     enc = TagEncoder.from_pretrained(model_path, freeze=True)
     graph = _ClsGraph.build(enc.bert)

@@ -29,7 +29,8 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
-from ..io import OSM_SUFFIXES, cache_dir
+from ..files.bundled import OSM_SUFFIXES
+from ..files.cache import cache_dir
 from .embedding import unit
 from ..tags import Tagset, parse, serialize
 
@@ -82,7 +83,7 @@ def model_fingerprint(spec: str) -> str:
 def corpus_fingerprint(corpus: str | os.PathLike | None) -> str:
     """A hash of the corpus bytes (``None`` or ``bundled``: the bundled extracts; an index folder:
     its texts)."""
-    from ..io import bundled_osm_files
+    from ..files.bundled import bundled_osm_files
 
     if corpus is None or str(corpus) == "bundled":
         files = bundled_osm_files()
@@ -242,7 +243,8 @@ def build_index(corpus: str | os.PathLike | None, model: str, out_dir: str | os.
     import pyarrow as pa
     import pyarrow.parquet as pq
 
-    from ..io import atomic_path, check_replaceable
+    from ..files.atomic import atomic_path
+    from ..files.rules import check_replaceable
 
     check_replaceable(out_dir, "index", overwrite=overwrite)  # before the embedding
     texts = _corpus_texts(corpus)

@@ -75,7 +75,7 @@ def weights_digest(folder: Path) -> str:
 
 
 def _cache_root() -> Path:
-    from ..io import cache_dir
+    from ..files.cache import cache_dir
 
     return cache_dir() / "onnx"
 
@@ -100,7 +100,7 @@ def build_graph(folder: Path, dest: Path, *, digest: str | None = None, overwrit
     when it is a graph folder or ``overwrite``), check it against PyTorch and record the weights'
     digest; returns the graph's path."""
     from .export import export_onnx
-    from ..io import atomic_path
+    from ..files.atomic import atomic_path
 
     digest = digest or weights_digest(folder)
     with atomic_path(dest, is_dir=True, kind="onnx", overwrite=overwrite) as tmp:

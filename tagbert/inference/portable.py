@@ -21,7 +21,7 @@ from pathlib import Path
 
 from ..errors import InputError
 from ..data.tokenizer import write_portable_tokenizer
-from ..io import write_text
+from ..files.atomic import write_text
 from .pretrained import read_json
 
 MODULE_TYPES = {"Transformer": "sentence_transformers.models.Transformer",

@@ -20,7 +20,7 @@ import os
 from importlib import resources
 from pathlib import Path
 
-from ..checks import check_input_file
+from ..files.rules import check_input_file
 from ..errors import InputError
 
 DEFAULT = "tagbert-base"

@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
-from ..io import atomic_path
+from ..files.atomic import atomic_path
 from ..tags import Tagset, serialize
 
 

@@ -81,7 +81,7 @@ def disk_full_is_one_line(dest: Path, world: int = 1, is_main: bool = True, *, c
 
 def write_log_history(path: Path, history: list[dict]) -> None:
     """``train_log.jsonl``: the trainer's ``state.log_history``, one JSON row per logged step."""
-    from ..io import write_text
+    from ..files.atomic import write_text
 
     write_text(path, "".join(json.dumps(row) + "\n" for row in history))
 

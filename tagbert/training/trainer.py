@@ -63,7 +63,7 @@ def pretrain(cfg: RunConfig, *, resume: bool = False, progress: bool = True, ove
     world, is_main = state.num_processes, state.is_main_process
     run = RunFolder.of(cfg)
     ckpt = _check_run(cfg, run, world, resume)
-    from ..io import check_replaceable
+    from ..files.rules import check_replaceable
 
     check_replaceable(run.model, "model", overwrite=overwrite)
     _note_threads(world, is_main)
@@ -157,7 +157,7 @@ def _initial_model(cfg: RunConfig, run: RunFolder, world: int, is_main: bool, st
         return build_model(run.tokenizer, cfg.model, seed=cfg.train.seed)
     init_dir = run.root / "init"
     if is_main:
-        from ..io import atomic_path
+        from ..files.atomic import atomic_path
 
         with atomic_path(init_dir, is_dir=True, kind="model", overwrite=True) as tmp:  # the run's own
             save_initial_model(run.tokenizer, cfg.model, tmp, seed=cfg.train.seed)
@@ -241,7 +241,7 @@ def _write_outputs(model, trainer, cfg: RunConfig, run: RunFolder, seconds: floa
     from ..evaluation.figures import plot_losses
     from ..evaluation.probes import quick_probes
     from ..evaluation.triplets import heldout_triplets
-    from ..io import atomic_path, write_text
+    from ..files.atomic import atomic_path, write_text
     from ..inference.portable import write_portable
 
     t = cfg.train

@@ -1,10 +1,11 @@
-"""Small file helpers shared by every stage: atomic writes and the bundled data paths."""
+"""Writing outputs so that no reader ever sees half of one: a temporary sibling replaces the
+destination in one rename (:func:`atomic_path`, :func:`write_text`, :func:`save_figure`), and
+private working folders that are removed on every exit (:func:`scratch_dir`)."""
 from __future__ import annotations
 
 import contextlib
 import ctypes
 import errno
-import json
 import os
 import re
 import shutil
@@ -13,106 +14,9 @@ import tempfile
 import threading
 import uuid
 from collections.abc import Iterator
-from importlib import resources
 from pathlib import Path
 
-BUNDLED = "bundled"
-# Names libosmium reads as OSM data; a tagsets Parquet never has them (extract, read_tagsets, index).
-OSM_SUFFIXES = (".pbf", ".osm", ".osm.bz2", ".osm.gz", ".opl", ".o5m", ".osc", ".osc.gz", ".osc.bz2")
-
-
-def cache_dir() -> Path:
-    """tagbert's cache (index folders built on the fly, ONNX graphs): ``$TAGBERT_CACHE``, else
-    ``$XDG_CACHE_HOME/tagbert``, else ``~/.cache/tagbert``."""
-    root = os.environ.get("TAGBERT_CACHE")
-    if root:
-        return Path(root)
-    xdg = os.environ.get("XDG_CACHE_HOME")
-    return (Path(xdg) if xdg else Path.home() / ".cache") / "tagbert"
-
-
-def bundled_osm_files() -> list[Path]:
-    """The OSM extracts shipped inside the package (© OpenStreetMap contributors, ODbL 1.0)."""
-    root = Path(str(resources.files("tagbert.resources").joinpath("osm")))
-    return sorted(root.glob("*.osm.pbf"))
-
-
-def expand_inputs(inputs: list[str | os.PathLike]) -> list[Path]:
-    """Replace the word ``bundled`` by the bundled extracts and ``bundled:NAME`` by the one named
-    ``NAME.osm.pbf`` (``bundled:helsinki``); keep every other path as given."""
-    out: list[Path] = []
-    for item in inputs:
-        text = str(item)
-        if text == BUNDLED:
-            out.extend(bundled_osm_files())
-        elif text.startswith(BUNDLED + ":"):
-            name = text[len(BUNDLED) + 1:]
-            found = [p for p in bundled_osm_files() if p.name in (name, f"{name}.osm.pbf")]
-            if not found:
-                from .errors import InputError
-
-                known = ", ".join(f"{BUNDLED}:{p.name.removesuffix('.osm.pbf')}" for p in bundled_osm_files())
-                raise InputError(f"no bundled extract {text!r} (bundled: {known})")
-            out.extend(found)
-        else:
-            out.append(Path(item))
-    return out
-
-
-MARKER_PREFIX = ".tagbert-"
-
-
-def marker_name(kind: str) -> str:
-    """The marker file that says a folder is tagbert's output of ``kind`` (``.tagbert-index``)."""
-    return MARKER_PREFIX + kind
-
-
-# Outputs written before the marker files existed: a folder whose every entry is one that kind
-# writes, and that has the kind's signature files, counts as that kind's output.
-_TOKENIZER_FILES = r"tokenizer\.json|tokenizer_config\.json|special_tokens_map\.json|vocab\.txt"
-_LEGACY = {
-    "index": ({"meta.json", "index.faiss"}, r"texts\.parquet|embeddings\.npy|meta\.json|index\.faiss"),
-    "pairs": ({"meta.json", "groups.parquet"}, r"(?:train|validation)-\d+\.parquet|groups\.parquet|meta\.json"),
-    "tokenizer": ({"tagbert_tokenizer.json"}, _TOKENIZER_FILES + r"|tagbert_tokenizer\.json"),
-    "model": ({"modules.json", "config_sentence_transformers.json"},
-              _TOKENIZER_FILES + r"|\d+_[A-Za-z]+|config\.json|model\.safetensors|modules\.json|"
-              r"config_sentence_transformers\.json|sentence_bert_config\.json|README\.md|eval_report\.md|"
-              r"loss\.png|train_log\.jsonl|pretrain_config\.yaml|onnx"),
-    "onnx": ({"tagbert_onnx.json"}, r"model\.onnx|tagbert_onnx\.json"),
-}
-
-
-def _legacy_output(entries: list[str], kind: str) -> bool:
-    signature, names = _LEGACY.get(kind, (None, None))
-    return signature is not None and signature <= set(entries) and all(re.fullmatch(names, e) for e in entries)
-
-
-def check_replaceable(dest: str | os.PathLike, kind: str, *, overwrite: bool = False) -> Path:
-    """The one rule for every output folder: ``dest`` may be replaced when it is missing, empty,
-    or a previous output of the same ``kind`` (its marker file ``.tagbert-KIND`` says so), or
-    when the user said ``overwrite``. A file at ``dest`` is never replaced. Anything else is a
-    one-line InputError naming the path, raised before any work."""
-    from .errors import InputError
-
-    dest = Path(dest)
-    if not (dest.exists() or dest.is_symlink()):
-        return dest
-    if not dest.is_dir():
-        raise InputError(f"{dest}: is a file, not a folder; give a folder for the output")
-    if overwrite:
-        return dest
-    try:
-        entries = os.listdir(dest)
-    except OSError as e:
-        raise InputError(f"{dest}: cannot list the folder ({e.strerror or e})") from None
-    if not entries or marker_name(kind) in entries or _legacy_output(entries, kind):
-        return dest
-    other = sorted(e[len(MARKER_PREFIX):] for e in entries if e.startswith(MARKER_PREFIX))
-    what = f"a tagbert {other[0]} folder, not a {kind} folder" if other else \
-        f"not empty and not a tagbert {kind} folder ({len(entries)} entr{'y' if len(entries) == 1 else 'ies'})"
-    raise InputError(f"{dest}: {what}; tagbert replaces only its own output: choose another path "
-                     f"or give --overwrite to replace it")
-
+from .rules import check_replaceable, marker_name
 
 @contextlib.contextmanager
 def atomic_path(dest: str | os.PathLike, *, is_dir: bool = False, kind: str | None = None,
@@ -135,20 +39,7 @@ def atomic_path(dest: str | os.PathLike, *, is_dir: bool = False, kind: str | No
     dest = Path(dest)
     if is_dir and kind is not None:
         check_replaceable(dest, kind, overwrite=overwrite)
-    try:
-        dest.parent.mkdir(parents=True, exist_ok=True)
-    except OSError as e:
-        raise _output_error(dest, e, None) from e
-    prefix = f"{_head(dest)}.{os.getpid()}."
-    try:
-        if is_dir:
-            tmp = Path(tempfile.mkdtemp(prefix=prefix, suffix=".tmp", dir=dest.parent))
-        else:
-            fd, name = tempfile.mkstemp(prefix=prefix, suffix=".tmp", dir=dest.parent)
-            os.close(fd)
-            tmp = Path(name)
-    except OSError as e:
-        raise _output_error(dest, e, None) from e
+    tmp = _temporary_sibling(dest, is_dir)
     with _LOCK:
         _IN_PROGRESS.add(str(tmp))
     try:
@@ -156,14 +47,7 @@ def atomic_path(dest: str | os.PathLike, *, is_dir: bool = False, kind: str | No
             yield tmp
             if is_dir and kind is not None:
                 (tmp / marker_name(kind)).write_text(f"tagbert {kind} folder\n", encoding="utf-8")
-            _set_default_mode(tmp, is_dir)
-            if is_dir and (dest.exists() or dest.is_symlink()):
-                if _exchange(tmp, dest):  # tmp now holds the old folder
-                    _remove(tmp)
-                else:
-                    _replace_dir(tmp, dest)
-            else:
-                os.replace(tmp, dest)
+            _put_in_place(tmp, dest, is_dir)
         except OSError as e:
             _remove(tmp)
             err = _output_error(dest, e, tmp)
@@ -177,6 +61,35 @@ def atomic_path(dest: str | os.PathLike, *, is_dir: bool = False, kind: str | No
         with _LOCK:
             _IN_PROGRESS.discard(str(tmp))
     _remove_stale_siblings(dest)
+
+
+def _temporary_sibling(dest: Path, is_dir: bool) -> Path:
+    """A new empty file or folder ``.NAME.PID.XXXXXXXX.tmp`` beside ``dest`` (its parent made)."""
+    try:
+        dest.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise _output_error(dest, e, None) from e
+    prefix = f"{_head(dest)}.{os.getpid()}."
+    try:
+        if is_dir:
+            return Path(tempfile.mkdtemp(prefix=prefix, suffix=".tmp", dir=dest.parent))
+        fd, name = tempfile.mkstemp(prefix=prefix, suffix=".tmp", dir=dest.parent)
+        os.close(fd)
+        return Path(name)
+    except OSError as e:
+        raise _output_error(dest, e, None) from e
+
+
+def _put_in_place(tmp: Path, dest: Path, is_dir: bool) -> None:
+    """The finished ``tmp`` becomes ``dest``, with the usual mode, in one rename or exchange."""
+    _set_default_mode(tmp, is_dir)
+    if is_dir and (dest.exists() or dest.is_symlink()):
+        if _exchange(tmp, dest):  # tmp now holds the old folder
+            _remove(tmp)
+        else:
+            _replace_dir(tmp, dest)
+    else:
+        os.replace(tmp, dest)
 
 
 _SCRATCH = re.compile(r"-(\d+)-[A-Za-z0-9_]+")  # after the prefix: -PID-XXXXXXXX
@@ -210,7 +123,7 @@ _WRITE_ERRNOS = {errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.EFBIG}
 def _output_error(dest: Path, e: OSError, tmp: Path | None) -> OSError | BaseException:
     """``e`` as an OutputError naming ``dest`` when it is about writing ``dest`` (its temporary
     entry, its parent, or a full disk), else ``e`` itself (an input's error keeps its own name)."""
-    from .errors import OutputError
+    from ..errors import OutputError
 
     name = str(e.filename) if e.filename is not None else None
     ours = name is None and (e.errno in _WRITE_ERRNOS or tmp is None)
@@ -235,23 +148,6 @@ def save_figure(fig, dest: str | os.PathLike, **savefig_kwargs) -> Path:
     with atomic_path(dest) as tmp:
         fig.savefig(tmp, format="png", **savefig_kwargs)
     return Path(dest)
-
-
-def read_jsonl(path: str | os.PathLike) -> list[dict]:
-    """The JSON-object rows of a JSON-lines log (missing file: none). A line cut off by a
-    process killed while appending, or anything that is not an object, is skipped."""
-    p = Path(path)
-    if not p.is_file():
-        return []
-    rows = []
-    for line in p.read_text(encoding="utf-8", errors="replace").splitlines():
-        try:
-            row = json.loads(line)
-        except ValueError:
-            continue
-        if isinstance(row, dict):
-            rows.append(row)
-    return rows
 
 
 _LOCK = threading.Lock()

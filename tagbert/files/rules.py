@@ -1,15 +1,18 @@
-"""Checks at the boundary: is an input path a readable, non-empty file (or folder), and can an
-output go where it was asked to? Each problem is an InputError of one line that names the path,
-raised before any reading or work starts. No heavy imports: the config loader uses these too.
+"""May this path be read, and may an output go there? The one home of the rules at the boundary:
+an input is a readable, non-empty file (or a listable folder); an output file never replaces a
+folder; an output folder tagbert replaces whole (a ``kind``: index, pairs, tokenizer, model, onnx)
+is replaced only when it is missing, empty or tagbert's own output of that kind, which its marker
+file ``.tagbert-KIND`` says. Each problem is an InputError of one line that names the path, raised
+before any reading or work starts.
 """
 from __future__ import annotations
 
 import os
+import re
 import stat
 from pathlib import Path
 
-from .errors import InputError
-
+from ..errors import InputError
 
 def check_input_file(path: str | os.PathLike, what: str = "a file", *, allow_empty: bool = False) -> Path:
     """``path`` exists, is not a folder, can be opened for reading and (unless ``allow_empty``)
@@ -82,7 +85,7 @@ def check_output_file(path: str | os.PathLike) -> Path:
 
 def check_output_folder(path: str | os.PathLike, kind: str | None = None, *, overwrite: bool = False) -> Path:
     """An output folder is never a file, and its parent must be (or become) a folder. With a
-    ``kind`` (a folder tagbert replaces whole), the rule of :func:`tagbert.io.check_replaceable`:
+    ``kind`` (a folder tagbert replaces whole), the rule of :func:`check_replaceable`:
     only a missing or empty folder or tagbert's own output of that kind, unless ``overwrite``.
     Without one (``prepare``'s run folder, ``eval -o``) files that are not tagbert's are kept."""
     p = Path(path)
@@ -90,7 +93,59 @@ def check_output_folder(path: str | os.PathLike, kind: str | None = None, *, ove
         raise InputError(f"{p}: is a file, not a folder; give a folder for the output")
     _check_parent(p)
     if kind is not None:
-        from .io import check_replaceable
-
         check_replaceable(p, kind, overwrite=overwrite)
     return p
+
+
+MARKER_PREFIX = ".tagbert-"
+
+
+def marker_name(kind: str) -> str:
+    """The marker file that says a folder is tagbert's output of ``kind`` (``.tagbert-index``)."""
+    return MARKER_PREFIX + kind
+
+
+# Outputs written before the marker files existed: a folder whose every entry is one that kind
+# writes, and that has the kind's signature files, counts as that kind's output.
+_TOKENIZER_FILES = r"tokenizer\.json|tokenizer_config\.json|special_tokens_map\.json|vocab\.txt"
+_LEGACY = {
+    "index": ({"meta.json", "index.faiss"}, r"texts\.parquet|embeddings\.npy|meta\.json|index\.faiss"),
+    "pairs": ({"meta.json", "groups.parquet"}, r"(?:train|validation)-\d+\.parquet|groups\.parquet|meta\.json"),
+    "tokenizer": ({"tagbert_tokenizer.json"}, _TOKENIZER_FILES + r"|tagbert_tokenizer\.json"),
+    "model": ({"modules.json", "config_sentence_transformers.json"},
+              _TOKENIZER_FILES + r"|\d+_[A-Za-z]+|config\.json|model\.safetensors|modules\.json|"
+              r"config_sentence_transformers\.json|sentence_bert_config\.json|README\.md|eval_report\.md|"
+              r"loss\.png|train_log\.jsonl|pretrain_config\.yaml|onnx"),
+    "onnx": ({"tagbert_onnx.json"}, r"model\.onnx|tagbert_onnx\.json"),
+}
+
+
+def _legacy_output(entries: list[str], kind: str) -> bool:
+    signature, names = _LEGACY.get(kind, (None, None))
+    return signature is not None and signature <= set(entries) and all(re.fullmatch(names, e) for e in entries)
+
+
+def check_replaceable(dest: str | os.PathLike, kind: str, *, overwrite: bool = False) -> Path:
+    """The one rule for every output folder: ``dest`` may be replaced when it is missing, empty,
+    or a previous output of the same ``kind`` (its marker file ``.tagbert-KIND`` says so), or
+    when the user said ``overwrite``. A file at ``dest`` is never replaced. Anything else is a
+    one-line InputError naming the path, raised before any work."""
+    dest = Path(dest)
+    if not (dest.exists() or dest.is_symlink()):
+        return dest
+    if not dest.is_dir():
+        raise InputError(f"{dest}: is a file, not a folder; give a folder for the output")
+    if overwrite:
+        return dest
+    try:
+        entries = os.listdir(dest)
+    except OSError as e:
+        raise InputError(f"{dest}: cannot list the folder ({e.strerror or e})") from None
+    if not entries or marker_name(kind) in entries or _legacy_output(entries, kind):
+        return dest
+    other = sorted(e[len(MARKER_PREFIX):] for e in entries if e.startswith(MARKER_PREFIX))
+    what = f"a tagbert {other[0]} folder, not a {kind} folder" if other else \
+        f"not empty and not a tagbert {kind} folder ({len(entries)} entr{'y' if len(entries) == 1 else 'ies'})"
+    raise InputError(f"{dest}: {what}; tagbert replaces only its own output: choose another path "
+                     f"or give --overwrite to replace it")
+
