@@ -1,12 +1,13 @@
-"""The run folder (``data.out_dir``): one place that knows what prepare, training, evaluation and
-the model card read and write there.
+"""The run folder (``data.out_dir``): the one place that names what prepare, training, evaluation
+and the model card read and write there, and the files inside its parts.
 
 ::
 
     prepare_config.yaml   the config ``tagbert prepare`` ran with
     relevance.txt         the irrelevant-key patterns the run was prepared with (``!`` = kept)
     tagsets.parquet       the corpus (tagbert.data.corpus)
-    tokenizer/            the WordPiece tokenizer (tagbert.data.tokenizer)
+    tokenizer/            the WordPiece tokenizer (tagbert.data.tokenizer): tokenizer.json and
+                          tagbert_tokenizer.json (its config and report)
     pairs/                the train/validation pair shards (train-00000.parquet, ...), groups.parquet
                           and meta.json (tagbert.data.pairs)
     pretrain_config.yaml  the config training ran with
@@ -14,11 +15,13 @@ the model card read and write there.
     loss.png              both loss curves against ln(batch)
     results.json          losses, held-out triplets, probe panel
     checkpoints/          the newest train.save_total_limit checkpoints
-    model/                the final model folder (sentence-transformers layout, model card)
+    model/                the final model folder (sentence-transformers layout, model card, and
+                          copies of loss.png, train_log.jsonl and pretrain_config.yaml)
 
-The relevance definition travels with the run: evaluation reads ``relevance.txt``, so a run
-prepared with ``relevance.extra`` or its own ``relevance.file`` is measured with the meaning of
-"relevant" it was trained on, even after that file changed or moved.
+The relevance definition travels with the run: evaluation reads ``relevance.txt``
+(:func:`tagbert.relevance.run_matcher`), so a run prepared with ``relevance.extra`` or its own
+``relevance.file`` is measured with the meaning of "relevant" it was trained on, even after that
+file changed or moved.
 """
 from __future__ import annotations
 
@@ -28,6 +31,17 @@ from pathlib import Path
 from .errors import InputError
 
 RELEVANCE_FILE = "relevance.txt"
+# RunFolder's field -> the entry's name in the run folder
+LAYOUT = {"tagsets": "tagsets.parquet", "tokenizer": "tokenizer", "pairs": "pairs", "model": "model",
+          "prepare_config": "prepare_config.yaml", "relevance": RELEVANCE_FILE,
+          "pretrain_config": "pretrain_config.yaml", "train_log": "train_log.jsonl", "loss_plot": "loss.png",
+          "results": "results.json", "checkpoints": "checkpoints"}
+MODEL_EXTRAS = ("loss_plot", "train_log", "pretrain_config")
+"""The run files training copies into the model folder, as RunFolder fields."""
+TOKENIZER_FILE = "tokenizer.json"        # in tokenizer/: the tokenizer itself (the tokenizers library's)
+TOKENIZER_REPORT = "tagbert_tokenizer.json"   # in tokenizer/: its config and report (unk rate, lengths)
+GROUPS_FILE = "groups.parquet"           # in pairs/: one row per relevant group
+PAIRS_META = "meta.json"                 # in pairs/: counts, shards and the config
 NO_GROUP = -1
 """The pair files' group id of a negative that belongs to no real group (the loss never masks it)."""
 
@@ -68,10 +82,7 @@ class RunFolder:
     @classmethod
     def at(cls, root: str | Path) -> "RunFolder":
         r = Path(root)
-        return cls(root=r, tagsets=r / "tagsets.parquet", tokenizer=r / "tokenizer", pairs=r / "pairs",
-                   model=r / "model", prepare_config=r / "prepare_config.yaml", relevance=r / RELEVANCE_FILE,
-                   pretrain_config=r / "pretrain_config.yaml", train_log=r / "train_log.jsonl",
-                   loss_plot=r / "loss.png", results=r / "results.json", checkpoints=r / "checkpoints")
+        return cls(root=r, **{name: r / entry for name, entry in LAYOUT.items()})
 
     @classmethod
     def of(cls, cfg) -> "RunFolder":
@@ -80,7 +91,19 @@ class RunFolder:
 
     @property
     def groups(self) -> Path:
-        return self.pairs / "groups.parquet"
+        return self.pairs / GROUPS_FILE
+
+    @property
+    def pairs_meta(self) -> Path:
+        return self.pairs / PAIRS_META
+
+    @property
+    def tokenizer_report(self) -> Path:
+        return self.tokenizer / TOKENIZER_REPORT
+
+    def model_extras(self) -> list[Path]:
+        """The run files training copies into the model folder (:data:`MODEL_EXTRAS`)."""
+        return [getattr(self, name) for name in MODEL_EXTRAS]
 
     def split_files(self, name: str) -> list[Path]:
         """A pair split's shards (``train`` or ``validation``), in order: :func:`pair_files`."""
@@ -90,37 +113,11 @@ class RunFolder:
         """Every path of the layout (the security tests check none leaves ``root``)."""
         return [getattr(self, f) for f in self.__dataclass_fields__]
 
-    # -- what prepare records, what training and evaluation need ---------------------------------
-    def record_relevance(self, patterns: list[str]) -> None:
-        """Write the run's effective key patterns (those of its relevance config, with the invented
-        import namespaces of ``data.coined_imports``: ``tagbert.synth.coined.run_relevance_patterns``),
-        so the run keeps its meaning of "relevant"."""
-        from .files.atomic import write_text
-
-        header = "# irrelevant-key patterns this run was prepared with (tagbert prepare); '!' = always relevant\n"
-        write_text(self.relevance, header + "".join(p + "\n" for p in patterns))
-
-    def matcher(self):
-        """The relevance definition the run was prepared with: its ``relevance.txt``; for a run
-        prepared before that file existed, its ``prepare_config.yaml``; else the bundled list."""
-        from .config import load_config
-        from .relevance import KeyMatcher, read_pattern_file, relevance_patterns
-
-        if self.relevance.is_file():
-            return KeyMatcher.from_patterns(read_pattern_file(self.relevance))
-        if self.prepare_config.is_file():
-            cfg = load_config(self.prepare_config)
-            if cfg.data.coined_imports:  # relevance.txt is older than coined imports: not a prepared run
-                raise InputError(f"{self.relevance} is missing, and {self.prepare_config} invents import "
-                                 f"databases (data.coined_imports); run 'tagbert prepare' again")
-            return KeyMatcher.from_patterns(relevance_patterns(cfg.relevance))
-        return KeyMatcher.default()
-
     def require_prepared(self) -> None:
         """InputError unless the tokenizer and the training pairs (their shards) are there (what
         training reads)."""
         for folder, need, present in (
-                (self.tokenizer, "tokenizer.json", lambda: (self.tokenizer / "tokenizer.json").is_file()),
+                (self.tokenizer, TOKENIZER_FILE, lambda: (self.tokenizer / TOKENIZER_FILE).is_file()),
                 (self.pairs, "train-*.parquet", lambda: bool(pair_files(self.pairs, "train", required=False)))):
             if not folder.exists():
                 raise InputError(f"{folder} not found: run 'tagbert prepare --config CONFIG' first "

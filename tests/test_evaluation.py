@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from tagbert.cli import main
-from tagbert.evaluation.data import RunData
+from tagbert.evaluation.run_data import RunData
 from tagbert.evaluation.linear_probes import linear_probe_scores
 from tagbert.evaluation.neighbors import neighbor_scores
 from tagbert.evaluation.retrieval import build_retrieval, retrieval_scores

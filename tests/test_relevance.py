@@ -9,7 +9,7 @@ import pytest
 
 from tagbert.config import RelevanceConfig, from_dict, load_config
 from tagbert.errors import ConfigError, InputError
-from tagbert.relevance import DEFAULT_LIST, KeyMatcher, read_pattern_file
+from tagbert.relevance import DEFAULT_LIST, KeyMatcher, read_pattern_file, record_run_relevance, run_matcher
 from tagbert.synth.coined import run_relevance_patterns
 from tagbert.tags import Tagset, parse
 
@@ -306,15 +306,14 @@ def test_a_run_keeps_the_relevance_it_was_prepared_with(tmp_path):
                              f"data.out_dir={tmp_path / 'run'}"])
     run = RunFolder.of(cfg)
     run.root.mkdir()
-    run.record_relevance(run_relevance_patterns(cfg))
+    record_run_relevance(run, run_relevance_patterns(cfg))
     keys.write_text("highway\n")          # the file changes after prepare ...
-    m = run.matcher()
+    m = run_matcher(run)
     assert m.is_irrelevant("surface") and m.is_irrelevant("colour") and m.is_irrelevant("name")
     assert m.is_relevant("highway") and m.is_relevant("name:en")
     keys.unlink()                         # ... or goes
-    assert run.matcher().is_irrelevant("surface")
-    from tagbert.evaluation.data import run_matcher  # what tagbert eval uses
-
+    assert run_matcher(run).is_irrelevant("surface")
+    # a path, as tagbert eval gives it
     assert run_matcher(run.root).is_irrelevant("surface") and run_matcher(run.root).is_relevant("name:en")
 
 
@@ -323,9 +322,9 @@ def test_a_run_without_a_relevance_record_reads_its_config_or_the_bundled_list(t
     from tagbert.runs import RunFolder
 
     run = RunFolder.at(tmp_path)
-    assert run.matcher().is_irrelevant("name") and run.matcher().is_relevant("surface")
+    assert run_matcher(run).is_irrelevant("name") and run_matcher(run).is_relevant("surface")
     save_config(load_config(None, ["relevance.extra=[surface]"]), run.prepare_config)
-    assert run.matcher().is_irrelevant("surface")
+    assert run_matcher(run).is_irrelevant("surface")
 
 
 def test_a_run_records_the_namespaces_of_its_invented_imports(tmp_path):
@@ -339,12 +338,12 @@ def test_a_run_records_the_namespaces_of_its_invented_imports(tmp_path):
     key = coined_databases(20)[-1].fields[0].key
     run = RunFolder.of(cfg)
     run.root.mkdir()
-    run.record_relevance(run_relevance_patterns(cfg))
-    assert run.matcher().is_irrelevant(key) and run.matcher().is_relevant("highway")
+    record_run_relevance(run, run_relevance_patterns(cfg))
+    assert run_matcher(run).is_irrelevant(key) and run_matcher(run).is_relevant("highway")
     assert f"{key.split(':')[0]}:*\n" in run.relevance.read_text()
     bare = RunFolder.at(tmp_path / "bare")
     bare.root.mkdir()
     save_config(cfg, bare.prepare_config)
     with pytest.raises(InputError, match="relevance.txt is missing"):  # prepare always writes it
-        bare.matcher()
+        run_matcher(bare)
     assert KeyMatcher.default().is_relevant(key)  # the bundled list is unchanged

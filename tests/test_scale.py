@@ -24,7 +24,7 @@ from tagbert.data.grouping import GroupIndex
 from tagbert.data.pairs import build_pairs, load_pairs, read_pairs
 from tagbert.runs import NO_GROUP, pair_files
 from tagbert.relevance import KeyMatcher
-from tagbert.synth.coined import run_matcher
+from tagbert.synth.coined import config_matcher
 from tagbert.tags import parse
 
 from ._data import bundled_pairs, bundled_tagsets
@@ -123,7 +123,7 @@ def _config(name: str) -> tuple[PairsConfig, object, KeyMatcher | None]:
 
     before = ["data.coined_imports=0", "data.value_word_names=0", "data.real_values=0"] if name == "base_v2" else []
     base = load_config("configs/base.yaml", before)
-    matcher = run_matcher(base)
+    matcher = config_matcher(base)
     return base.pairs, irrelevant_generator(base.data, matcher), matcher
 
 
@@ -248,7 +248,7 @@ def test_tokenizer_unchanged_below_the_cap(tagsets, tmp_path, name):
     cfg = TokenizerConfig() if name == "default" else load_config("configs/base.yaml").tokenizer
     from tokenizers import Tokenizer
 
-    from tagbert.data.tokenizer import SDTAGNET_STEPS, reads_sdtagnet_text
+    from tagbert.data.portable_tokenizer import SDTAGNET_STEPS, reads_sdtagnet_text
 
     report = train_tokenizer(tagsets, tmp_path / "tok", cfg, batch_rows=1000)
     # the golden digests predate the normaliser steps that read SDTagNet's text (issue #22): the

@@ -12,7 +12,8 @@ from tokenizers import Tokenizer
 
 from tagbert.inference.pretrained import pretrained_path
 from tagbert.tags import parse, serialize, serialize_sdtagnet
-from tagbert.data.tokenizer import SDTAGNET_STEPS, reads_sdtagnet_text, unique_tagsets_with_sources
+from tagbert.data.portable_tokenizer import SDTAGNET_STEPS, reads_sdtagnet_text
+from tagbert.data.tokenizer import unique_tagsets_with_sources
 
 from ._sdtagnet import cosines, run_client, sdtagnet_python
 

@@ -40,7 +40,7 @@ class PrepareSummary:
 def prepare(cfg: RunConfig, *, progress: bool = True, overwrite: bool = False) -> PrepareSummary:
     from .corpus import pairs_generator, write_corpus
     from .pairs import build_pairs
-    from ..relevance import KeyMatcher
+    from ..relevance import KeyMatcher, record_run_relevance
     from ..synth.coined import run_relevance_patterns
     from .tokenizer import train_tokenizer
 
@@ -53,7 +53,7 @@ def prepare(cfg: RunConfig, *, progress: bool = True, overwrite: bool = False) -
     save_config(cfg, run.prepare_config)
     patterns = run_relevance_patterns(cfg)
     matcher = KeyMatcher.from_patterns(patterns)
-    run.record_relevance(patterns)
+    record_run_relevance(run, patterns)
     ex = write_corpus(cfg.data, run.tagsets, matcher=matcher, progress=progress)
     tok = train_tokenizer(run.tagsets, run.tokenizer, cfg.tokenizer, progress=progress, overwrite=overwrite)
     pairs = build_pairs(run.tagsets, run.pairs, cfg.pairs, matcher, generator=pairs_generator(cfg, matcher),

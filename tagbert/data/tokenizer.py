@@ -37,31 +37,14 @@ from pathlib import Path
 
 from ..config import TokenizerConfig
 from ..errors import InputError
-from ..files.atomic import atomic_path, write_text
+from ..files.atomic import atomic_path
+from ..runs import TOKENIZER_FILE, TOKENIZER_REPORT
 from ..splits import in_share
 from ..tags import serialize
+from .portable_tokenizer import SDTAGNET_STEPS, write_portable_tokenizer
 from .pretokenize import build_pre_tokenizer, class_tag_tokens, respell_rare_class_tags
 from .wordpiece import CONTINUING_PREFIX, train_wordpiece, word_counts
 
-# SDTagNet writes an element's tags as ``key: value, key: value, `` (always with the trailing
-# ``, ``). These normaliser steps, applied only to a text that ends in ``, `` (a tagbert text never
-# does: values are stripped), rewrite it as the ``key=value;key=value`` text tagbert's ``serialize``
-# writes for the same tags, so both formats give the same tokens (tests/test_sdtagnet.py checks it
-# on every bundled tagset). A ``, `` starts a new tag only where ``key: `` follows it (a key has no
-# whitespace, ``=``, ``;`` or ``,``), so ``tiger:county: Alameda, CA, `` keeps its comma; a value
-# that itself holds ``, word: `` (free text) is read as two tags. ``\`` and ``;`` are escaped as
-# ``serialize`` escapes them. In order: escape ``\``; escape a ``;`` whose rest of the value holds
-# ``=`` or is blank; ``, `` before ``key: `` to ``;``; a tag's first ``: `` to ``=``; drop the
-# trailing ``, ``. The empty text stays empty ([CLS] [SEP]).
-_IS_SDTAGNET = r"(?=[\s\S]*, \z)"
-_TAG_END = r"(?:, [^\s=;,]+: |, \z)"
-SDTAGNET_STEPS = (
-    (r"\\" + _IS_SDTAGNET, "\\\\"),
-    (r";(?=(?:(?!" + _TAG_END + r")[\s\S])*=|\s*" + _TAG_END + ")" + _IS_SDTAGNET, "\\;"),
-    (r", (?=[^\s=;,]+: )" + _IS_SDTAGNET, ";"),
-    (r"(?:\A|(?<=;))[^\s=;,]+\K: " + _IS_SDTAGNET, "="),
-    (r", \z", ""),
-)
 SPECIAL_TOKENS = ["[PAD]", "[UNK]", "[CLS]", "[SEP]", "[MASK]"]
 
 
@@ -77,29 +60,6 @@ def build_tokenizer_model(whole_tags: str = "none", class_tags=None):
     tok.pre_tokenizer = build_pre_tokenizer(whole_tags, class_tags)
     tok.decoder = decoders.WordPiece(prefix="##")
     return tok
-
-
-def _sdtagnet_json() -> list[dict]:
-    return [{"type": "Replace", "pattern": {"Regex": p}, "content": c} for p, c in SDTAGNET_STEPS]
-
-
-def reads_sdtagnet_text(tokenizer_json: dict) -> bool:
-    """Whether a ``tokenizer.json`` (parsed) ends its normaliser with :data:`SDTAGNET_STEPS`."""
-    norm = tokenizer_json.get("normalizer") or {}
-    steps = norm.get("normalizers", [norm]) if norm.get("type") == "Sequence" else [norm]
-    want = _sdtagnet_json()
-    return steps[-len(want):] == want
-
-
-def with_sdtagnet_text(tokenizer_json: dict) -> dict:
-    """A ``tokenizer.json`` (parsed) whose normaliser also reads SDTagNet's ``key: value, ``
-    text (:data:`SDTAGNET_STEPS`); the same object when it already does. Tokens of tagbert's own
-    text do not change (tokenizers trained before the step keep their vocabulary)."""
-    if reads_sdtagnet_text(tokenizer_json):
-        return tokenizer_json
-    norm = tokenizer_json.get("normalizer")
-    steps = [] if norm is None else (norm["normalizers"] if norm.get("type") == "Sequence" else [norm])
-    return {**tokenizer_json, "normalizer": {"type": "Sequence", "normalizers": steps + _sdtagnet_json()}}
 
 
 def unique_tagsets_with_sources(tagsets_path: str | Path) -> tuple[list, list[str]]:
@@ -198,18 +158,41 @@ def train_tokenizer(tagsets_path: str | Path, out_dir: str | Path, cfg: Tokenize
     from ..files.rules import check_replaceable
 
     check_replaceable(out_dir, "tokenizer", overwrite=overwrite)  # before the training, not after
-    from tokenizers import models, processors
-    from transformers import PreTrainedTokenizerFast
-
     cfg = cfg or TokenizerConfig()  # checked when built (config.MIN_VOCAB_SIZE and the rest)
     kinds, n_train, n_heldout, used, held_sources = _plan(tagsets_path, cfg, batch_rows)
     if not n_train and not n_heldout:
         raise InputError(f"{tagsets_path}: no tagsets to train a tokenizer on")
     if not n_train:
         raise InputError(f"{tagsets_path}: every tagset fell in the held-out share; lower heldout_fraction")
+    tok = _train_model(tagsets_path, kinds, cfg, batch_rows, progress)
+    fast = _fast_tokenizer(tok)
+    # pass 3: the held-out tagsets (every training one when none is held out), in batches
+    measured = {_HELDOUT} if n_heldout else {_TRAIN, _UNSAMPLED}
+    rows = _iter_rows(tagsets_path, lambda r: r < len(kinds) and kinds[r] in measured, batch_rows=batch_rows)
+    total, by_source = _measure_rows(fast, rows, per_source=len(held_sources) > 1)
+    report = {"vocab_size": tok.get_vocab_size(), "train_tagsets": used,
+              "heldout_tagsets": n_heldout, **total.result()}
+    report["measured_on"] = "heldout" if n_heldout else "train (no held-out tagsets)"
+    if used < n_train:
+        report["train_tagsets_sampled_from"] = n_train
+    if len(held_sources) > 1:  # a corpus of several sources: each measured on its own
+        report["per_source"] = {src: {k: v for k, v in m.result().items()
+                                      if k in ("unk_rate", "mean_tokens_per_tagset", "p95_tokens")}
+                                for src, m in sorted(by_source.items())}
+    with atomic_path(out_dir, is_dir=True, kind="tokenizer", overwrite=overwrite) as tmp:
+        fast.save_pretrained(str(tmp))
+        write_portable_tokenizer(tmp)
+        (tmp / TOKENIZER_REPORT).write_text(json.dumps({"config": cfg.__dict__, "report": report}, indent=2))
+    report["output"] = str(out_dir)
+    return report
 
-    # pass 2: word counts of the sample, each text in a shuffled tag order (so sub-word statistics
-    # do not depend on key order), one RNG stream in row order
+
+def _train_model(tagsets_path, kinds: bytearray, cfg: TokenizerConfig, batch_rows: int, progress: bool):
+    """Pass 2 of :func:`train_tokenizer`: word counts of the sample, each text in a shuffled tag
+    order (so sub-word statistics do not depend on key order), one RNG stream in row order; then
+    the WordPiece vocabulary learnt from them, as a ``tokenizers.Tokenizer``."""
+    from tokenizers import models
+
     rng = random.Random(cfg.seed)
     train_text = (serialize(ts, rng=rng) for _, ts, _ in _iter_rows(
         tagsets_path, lambda r: kinds[r] == _TRAIN if r < len(kinds) else False, batch_rows=batch_rows))
@@ -228,17 +211,29 @@ def train_tokenizer(tagsets_path: str | Path, out_dir: str | Path, cfg: Tokenize
         vocab += [w for w in whole if w not in learnt]
     tok.model = models.WordPiece({t: i for i, t in enumerate(vocab)}, unk_token="[UNK]",
                                  continuing_subword_prefix=CONTINUING_PREFIX, max_input_chars_per_word=100)
+    return tok
+
+
+def _fast_tokenizer(tok):
+    """The trained ``tokenizers.Tokenizer`` with BERT's [CLS] ... [SEP] template, as the
+    ``transformers`` fast tokenizer that is saved."""
+    from tokenizers import processors
+    from transformers import PreTrainedTokenizerFast
+
     cls_id, sep_id = tok.token_to_id("[CLS]"), tok.token_to_id("[SEP]")
     tok.post_processor = processors.TemplateProcessing(
         single="[CLS] $A [SEP]", pair="[CLS] $A [SEP] $B:1 [SEP]:1",
         special_tokens=[("[CLS]", cls_id), ("[SEP]", sep_id)],
     )
-    fast = PreTrainedTokenizerFast(
+    return PreTrainedTokenizerFast(
         tokenizer_object=tok, unk_token="[UNK]", pad_token="[PAD]", cls_token="[CLS]",
         sep_token="[SEP]", mask_token="[MASK]", model_max_length=512,
     )
-    # pass 3: the held-out tagsets (every training one when none is held out), in batches
-    measured = {_HELDOUT} if n_heldout else {_TRAIN, _UNSAMPLED}
+
+
+def _measure_rows(fast, rows, *, per_source: bool) -> tuple["_Measure", dict[str, "_Measure"]]:
+    """:class:`_Measure` of the canonical texts of ``rows`` ((row, tagset, source) triples), in
+    batches of 4096; with ``per_source``, one per source as well."""
     total, by_source = _Measure(fast), {}
     batch: list[tuple[str, str]] = []
 
@@ -246,33 +241,18 @@ def train_tokenizer(tagsets_path: str | Path, out_dir: str | Path, cfg: Tokenize
         texts = [t for t, _ in batch]
         enc = fast(texts, add_special_tokens=True, verbose=False)["input_ids"]
         total.add(enc)
-        if len(held_sources) > 1:
+        if per_source:
             for src in sorted({s for _, s in batch}):
                 by_source.setdefault(src, _Measure(fast)).add([e for e, (_, s) in zip(enc, batch) if s == src])
         batch.clear()
 
-    for _, ts, src in _iter_rows(tagsets_path, lambda r: r < len(kinds) and kinds[r] in measured,
-                                 batch_rows=batch_rows):
+    for _, ts, src in rows:
         batch.append((serialize(ts, sort=True), src))
         if len(batch) >= 4096:
             flush()
     if batch:
         flush()
-    report = {"vocab_size": tok.get_vocab_size(), "train_tagsets": used,
-              "heldout_tagsets": n_heldout, **total.result()}
-    report["measured_on"] = "heldout" if n_heldout else "train (no held-out tagsets)"
-    if used < n_train:
-        report["train_tagsets_sampled_from"] = n_train
-    if len(held_sources) > 1:  # a corpus of several sources: each measured on its own
-        report["per_source"] = {src: {k: v for k, v in m.result().items()
-                                      if k in ("unk_rate", "mean_tokens_per_tagset", "p95_tokens")}
-                                for src, m in sorted(by_source.items())}
-    with atomic_path(out_dir, is_dir=True, kind="tokenizer", overwrite=overwrite) as tmp:
-        fast.save_pretrained(str(tmp))
-        write_portable_tokenizer(tmp)
-        (tmp / "tagbert_tokenizer.json").write_text(json.dumps({"config": cfg.__dict__, "report": report}, indent=2))
-    report["output"] = str(out_dir)
-    return report
+    return total, by_source
 
 
 class _Measure:
@@ -311,36 +291,10 @@ def measure(tokenizer, texts: list[str]) -> dict:
     return m.result()
 
 
-# what SDTagNet's data loader reads from a tokenizer call (transformers 5 returns no token_type_ids
-# unless asked)
-MODEL_INPUT_NAMES = ["input_ids", "token_type_ids", "attention_mask"]
-# keys transformers 5 writes into tokenizer_config.json for itself; 4.46 passes them on as arguments
-_NEW_TOKENIZER_KEYS = ("backend", "is_local", "local_files_only")
-
-
-def write_portable_tokenizer(folder: str | Path) -> None:
-    """Make a saved tokenizer folder load with ``AutoTokenizer`` under transformers 4.46 as under
-    5.x (a generic fast tokenizer of ``tokenizer.json``, which both know), return
-    ``token_type_ids`` as a BERT tokenizer does, and read SDTagNet's text. Idempotent."""
-    p = Path(folder)
-    cfg_path, tok_path = p / "tokenizer_config.json", p / "tokenizer.json"
-    cfg = json.loads(cfg_path.read_text(encoding="utf-8"))
-    for key in _NEW_TOKENIZER_KEYS:
-        cfg.pop(key, None)
-    cfg["tokenizer_class"] = "PreTrainedTokenizerFast"
-    cfg["model_input_names"] = list(MODEL_INPUT_NAMES)
-    # each file replaced whole (old or new, never half: a checkpoint is rewritten after it is saved)
-    write_text(cfg_path, json.dumps(cfg, indent=2, ensure_ascii=False) + "\n")
-    tok = json.loads(tok_path.read_text(encoding="utf-8"))
-    new = with_sdtagnet_text(tok)
-    if new is not tok:
-        write_text(tok_path, json.dumps(new, indent=2, ensure_ascii=False))
-
-
 def load_tokenizer(path: str | Path):
     from transformers import AutoTokenizer
 
     p = Path(path)
-    if not (p / "tokenizer.json").is_file():
-        raise InputError(f"{p}: not a tokenizer folder (no tokenizer.json); run 'tagbert tokenizer' first")
+    if not (p / TOKENIZER_FILE).is_file():
+        raise InputError(f"{p}: not a tokenizer folder (no {TOKENIZER_FILE}); run 'tagbert tokenizer' first")
     return AutoTokenizer.from_pretrained(str(p))

@@ -10,7 +10,8 @@ from pathlib import Path
 
 from ..errors import InputError
 from ..files.atomic import write_text
-from .data import load_run, real_part, run_matcher
+from ..relevance import run_matcher
+from .run_data import load_run, real_part
 from .evaluators import (SUITES, ClassSeparation, Evaluator, Figures, Generalisation, LinearProbes, Neighbors,
                          PoiRetrieval, Retrieval, Sensitivity)
 from .figures import read_panel, slugs_for

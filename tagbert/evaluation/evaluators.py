@@ -42,7 +42,7 @@ from pathlib import Path
 from ..relevance import KeyMatcher
 from ..tags import Tagset
 from .class_separation import class_separation_scores, class_texts, class_values
-from .data import RunData
+from .run_data import RunData
 from .figures import plot_heatmap, plot_loss, plot_pca
 from .generalisation import build_generalisation, generalisation_edits, generalisation_rows, generalisation_scores
 from .linear_probes import linear_probe_scores

@@ -44,7 +44,7 @@ def _sample(items: list, n: int, rng: random.Random) -> list:
 
 def build_generalisation(run_dir: str | Path, data, matcher: KeyMatcher, *, max_bases: int = 1500,
                          seed: int = 0, extracts: list[str] | None = None) -> GeneralisationData:
-    """The evaluation sets of a run (``data`` is the run's :class:`~tagbert.evaluation.data.RunData`)."""
+    """The evaluation sets of a run (``data`` is the run's :class:`~tagbert.evaluation.run_data.RunData`)."""
     from ..config import load_config
     from ..files.bundled import bundled_osm_files, expand_inputs
     from ..runs import RunFolder

@@ -8,7 +8,7 @@ import numpy as np
 
 from ..relevance import KeyMatcher
 from ..tags import Tagset, parse, serialize
-from .data import RunData
+from .run_data import RunData
 from .metrics import retrieval_metrics, unit
 
 

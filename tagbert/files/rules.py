@@ -13,6 +13,7 @@ import stat
 from pathlib import Path
 
 from ..errors import InputError
+from ..runs import GROUPS_FILE, LAYOUT, MODEL_EXTRAS, PAIRS_META, TOKENIZER_FILE, TOKENIZER_REPORT
 
 def check_input_file(path: str | os.PathLike, what: str = "a file", *, allow_empty: bool = False) -> Path:
     """``path`` exists, is not a folder, can be opened for reading and (unless ``allow_empty``)
@@ -107,15 +108,18 @@ def marker_name(kind: str) -> str:
 
 # Outputs written before the marker files existed: a folder whose every entry is one that kind
 # writes, and that has the kind's signature files, counts as that kind's output.
-_TOKENIZER_FILES = r"tokenizer\.json|tokenizer_config\.json|special_tokens_map\.json|vocab\.txt"
+_TOKENIZER_FILES = "|".join(re.escape(n) for n in (TOKENIZER_FILE, "tokenizer_config.json", "special_tokens_map.json",
+                                                   "vocab.txt"))
+_MODEL_EXTRAS = "|".join(re.escape(LAYOUT[f]) for f in MODEL_EXTRAS)
 _LEGACY = {
     "index": ({"meta.json", "index.faiss"}, r"texts\.parquet|embeddings\.npy|meta\.json|index\.faiss"),
-    "pairs": ({"meta.json", "groups.parquet"}, r"(?:train|validation)-\d+\.parquet|groups\.parquet|meta\.json"),
-    "tokenizer": ({"tagbert_tokenizer.json"}, _TOKENIZER_FILES + r"|tagbert_tokenizer\.json"),
+    "pairs": ({PAIRS_META, GROUPS_FILE}, rf"(?:train|validation)-\d+\.parquet|{re.escape(GROUPS_FILE)}|"
+                                         rf"{re.escape(PAIRS_META)}"),
+    "tokenizer": ({TOKENIZER_REPORT}, _TOKENIZER_FILES + "|" + re.escape(TOKENIZER_REPORT)),
     "model": ({"modules.json", "config_sentence_transformers.json"},
               _TOKENIZER_FILES + r"|\d+_[A-Za-z]+|config\.json|model\.safetensors|modules\.json|"
               r"config_sentence_transformers\.json|sentence_bert_config\.json|README\.md|eval_report\.md|"
-              r"loss\.png|train_log\.jsonl|pretrain_config\.yaml|onnx"),
+              + _MODEL_EXTRAS + "|onnx"),
     "onnx": ({"tagbert_onnx.json"}, r"model\.onnx|tagbert_onnx\.json"),
 }
 

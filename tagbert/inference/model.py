@@ -31,7 +31,8 @@ def save_initial_model(tokenizer_dir: str | Path, cfg: ModelConfig | None, folde
     import torch
     from transformers import BertConfig, BertModel
 
-    from ..data.tokenizer import load_tokenizer, write_portable_tokenizer
+    from ..data.portable_tokenizer import write_portable_tokenizer
+    from ..data.tokenizer import load_tokenizer
 
     cfg = cfg or ModelConfig()  # checked on construction: heads divide the hidden size
     tok = load_tokenizer(tokenizer_dir)

@@ -217,6 +217,8 @@ def run_relevance_patterns(cfg) -> list[str]:
     return patterns
 
 
-def run_matcher(cfg) -> KeyMatcher:
-    """The relevance definition of a RunConfig (:func:`run_relevance_patterns`)."""
+def config_matcher(cfg) -> KeyMatcher:
+    """The relevance definition a RunConfig gives (:func:`run_relevance_patterns`): what
+    ``tagbert prepare`` records in the run folder and ``tagbert pairs`` groups by. A prepared run's
+    definition is what it recorded: :func:`tagbert.relevance.run_matcher`."""
     return KeyMatcher.from_patterns(run_relevance_patterns(cfg))

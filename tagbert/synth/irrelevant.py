@@ -143,7 +143,7 @@ class IrrelevantTagGenerator:
             missed = [db.namespace for db in self.coined if not self.matcher.is_irrelevant(db.fields[0].key)]
             if missed:
                 raise ValueError(f"{len(missed)} invented import namespaces ({missed[0]}:* ...) are relevant to the "
-                                 "matcher: build it from the run's patterns (tagbert.synth.coined.run_matcher), which "
+                                 "matcher: build it from the run's patterns (tagbert.synth.coined.config_matcher), which "
                                  "adds their namespace:* patterns")
 
     def _family_weights(self, kind: str, hint: str | None) -> dict[str, float]:

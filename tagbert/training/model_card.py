@@ -23,8 +23,8 @@ def card_values(cfg: RunConfig, results: dict, run: RunFolder) -> dict[str, obje
     """Every field of the template: architecture, tokenizer report, data counts, training results."""
     import yaml
 
-    pairs_meta = json.loads((run.pairs / "meta.json").read_text(encoding="utf-8"))
-    tok_meta = json.loads((run.tokenizer / "tagbert_tokenizer.json").read_text(encoding="utf-8"))["report"]
+    pairs_meta = json.loads(run.pairs_meta.read_text(encoding="utf-8"))
+    tok_meta = json.loads(run.tokenizer_report.read_text(encoding="utf-8"))["report"]
     m, t = cfg.model, cfg.train
     return {
         "hidden_size": m.hidden_size, "num_layers": m.num_layers, "num_heads": m.num_heads,

@@ -270,7 +270,7 @@ def _write_outputs(model, trainer, cfg: RunConfig, run: RunFolder, seconds: floa
         model.save(str(tmp), create_model_card=False)
         write_portable(tmp, max_seq_length=cfg.model.max_seq_length)
         write_model_card(tmp, cfg, results, run)
-        for extra in (run.loss_plot, run.train_log, run.pretrain_config):
+        for extra in run.model_extras():
             if extra.exists():
                 shutil.copy2(extra, tmp / extra.name)
 

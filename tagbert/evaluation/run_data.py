@@ -1,13 +1,14 @@
 """A run folder as the evaluation reads it: its tagsets, the members of its held-out (validation)
 groups, its validation pairs, each tagset's corpus source, and the relevance definition it was
-prepared with."""
+prepared with (:func:`tagbert.relevance.run_matcher`)."""
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..errors import InputError
-from ..relevance import KeyMatcher
+from ..relevance import KeyMatcher, run_matcher
+from ..runs import RunFolder
 from ..tags import Tagset, parse, serialize
 
 
@@ -20,20 +21,9 @@ class RunData:
     heldout_sources: list[str] = field(default_factory=list)   # per held-out tagset
 
 
-def run_matcher(run_dir: str | Path) -> KeyMatcher:
-    """The relevance definition the run was prepared with (:meth:`tagbert.runs.RunFolder.matcher`:
-    its recorded ``relevance.txt``), so that a run with its own ``relevance`` settings is
-    evaluated by the meaning it was trained on, even after its relevance file changed."""
-    from ..runs import RunFolder
-
-    return RunFolder.at(run_dir).matcher()
-
-
 def load_run(run_dir: str | Path, matcher: KeyMatcher | None = None) -> RunData:
     from ..data.corpus import read_sources
     from ..data.tagsets import iter_tagsets, read_tagsets
-
-    from ..runs import RunFolder
 
     run = RunFolder.at(run_dir)
     if not run.root.is_dir():
@@ -42,7 +32,7 @@ def load_run(run_dir: str | Path, matcher: KeyMatcher | None = None) -> RunData:
         if not need.is_file():
             raise InputError(f"{run.root}: no {need.relative_to(run.root).as_posix()}; run 'tagbert prepare' first")
     validation = run.split_files("validation")  # its shards; none is an InputError naming the folder
-    matcher = matcher or run.matcher()
+    matcher = matcher or run_matcher(run)
     rows = list(zip(iter_tagsets(read_tagsets(run.tagsets)), read_sources(run.tagsets)))
     rows = [(ts, src) for (ts, _), src in rows if len(ts)]
     groups = _read_pairs_table(run.groups, ["relevant", "split"], only=True)
