@@ -19,6 +19,7 @@ Both loss classes only turn their embeddings into ``(anchors, candidates, groups
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import NamedTuple
 
 import torch
 import torch.distributed as dist
@@ -33,7 +34,7 @@ from sentence_transformers.util import all_gather, all_gather_with_grad, cos_sim
 
 from ..runs import NO_GROUP  # the pair files' "no real group" id
 
-__all__ = ["NO_GROUP", "group_masked_infonce", "symmetric_group_masked_infonce", "GroupMaskedMNRL",
+__all__ = ["NO_GROUP", "LossBatch", "group_masked_infonce", "symmetric_group_masked_infonce", "GroupMaskedMNRL",
            "CachedGroupMaskedMNRL", "to_loss_dataset"]
 
 
@@ -79,32 +80,42 @@ def group_masked_infonce(
     return F.cross_entropy(logits.masked_fill(same_group, float("-inf")), positives)
 
 
-def symmetric_group_masked_infonce(
-    anchors: Tensor,
-    candidates: Tensor,
-    anchor_groups: Tensor,
-    candidate_groups: Tensor,
-    all_anchors: Tensor,
-    all_anchor_groups: Tensor,
-    scale: float = 20.0,
-    rank: int = 0,
-    world_size: int = 1,
-    *,
-    rows: slice = slice(None),
-    similarity_fct: Callable[[Tensor, Tensor], Tensor] = cos_sim,
-) -> Tensor:
+class LossBatch(NamedTuple):
+    """A batch's embeddings as the losses read them: this process's anchors and the candidates
+    gathered from every process, with their groups, and the anchors of every process with theirs
+    (the symmetric loss's candidates); shapes as in :func:`group_masked_infonce`."""
+    anchors: Tensor            # (b, d)
+    candidates: Tensor         # (k * world_size * b, d): the positive column, then each negative column
+    anchor_groups: Tensor      # (b,)
+    candidate_groups: Tensor   # (k * world_size * b,)
+    all_anchors: Tensor        # (world_size * b, d), rank after rank
+    all_anchor_groups: Tensor  # (world_size * b,)
+    rank: int = 0
+    world_size: int = 1
+
+
+def symmetric_group_masked_infonce(batch: LossBatch, scale: float = 20.0, *, rows: slice = slice(None),
+                                   similarity_fct: Callable[[Tensor, Tensor], Tensor] = cos_sim) -> Tensor:
     """The mean of both directions, as sentence-transformers' symmetric MNRL (SDTagNet's released
     script): anchor -> candidates (:func:`group_masked_infonce`) and positive -> anchors, where
     each local positive must pick its own anchor among the anchors of every process
-    (``all_anchors``, ``(world_size * b, d)``, rank after rank), same-group anchors masked out
-    in both directions. Hard negatives take part only in the first direction, as in ST."""
-    b = anchors.size(0)
-    forward = group_masked_infonce(anchors, candidates, anchor_groups, candidate_groups, scale, rank, world_size,
-                                   rows=rows, similarity_fct=similarity_fct)
-    positives = candidates[rank * b:(rank + 1) * b]  # this process's positive column
-    backward = group_masked_infonce(positives, all_anchors, anchor_groups, all_anchor_groups, scale, rank,
-                                    world_size, rows=rows, similarity_fct=similarity_fct)
-    return (forward + backward) / 2
+    (``batch.all_anchors``), same-group anchors masked out in both directions. Hard negatives take
+    part only in the first direction, as in ST."""
+    return (_forward(batch, scale, rows, similarity_fct) + _backward(batch, scale, rows, similarity_fct)) / 2
+
+
+def _forward(batch: LossBatch, scale: float, rows: slice, similarity_fct) -> Tensor:
+    """Anchor -> candidates."""
+    return group_masked_infonce(batch.anchors, batch.candidates, batch.anchor_groups, batch.candidate_groups, scale,
+                                batch.rank, batch.world_size, rows=rows, similarity_fct=similarity_fct)
+
+
+def _backward(batch: LossBatch, scale: float, rows: slice, similarity_fct) -> Tensor:
+    """This process's positives -> the anchors of every process."""
+    b = batch.anchors.size(0)
+    positives = batch.candidates[batch.rank * b:(batch.rank + 1) * b]  # this process's positive column
+    return group_masked_infonce(positives, batch.all_anchors, batch.anchor_groups, batch.all_anchor_groups, scale,
+                                batch.rank, batch.world_size, rows=rows, similarity_fct=similarity_fct)
 
 
 def _column_groups(labels: Tensor | None, n_candidate_columns: int, batch_size: int) -> Tensor:
@@ -130,9 +141,7 @@ def _column_groups(labels: Tensor | None, n_candidate_columns: int, batch_size: 
     return groups
 
 
-def _anchors_and_candidates(
-    columns: list[Tensor], labels: Tensor | None, gather_across_devices: bool
-) -> tuple[Tensor, Tensor, Tensor, Tensor, Tensor, Tensor, int, int]:
+def _anchors_and_candidates(columns: list[Tensor], labels: Tensor | None, gather_across_devices: bool) -> LossBatch:
     """Split embedded columns into local anchors and (gathered) candidates, with their groups,
     plus the anchors of every process and their groups (the symmetric loss's candidates)."""
     if len(columns) < 2:
@@ -149,17 +158,14 @@ def _anchors_and_candidates(
         docs = [all_gather_with_grad(doc) for doc in docs]
         doc_groups = [all_gather(g.contiguous()) for g in doc_groups]
         all_anchors, all_anchor_groups = all_gather_with_grad(anchors), doc_groups[0]
-    return anchors, torch.cat(docs), groups[:, 0], torch.cat(doc_groups), all_anchors, all_anchor_groups, rank, world_size
+    return LossBatch(anchors, torch.cat(docs), groups[:, 0], torch.cat(doc_groups), all_anchors, all_anchor_groups,
+                     rank, world_size)
 
 
-def _loss(anchors, candidates, anchor_groups, candidate_groups, all_anchors, all_anchor_groups, rank, world_size,
-          *, scale, symmetric, similarity_fct, rows=slice(None)) -> Tensor:
+def _loss(batch: LossBatch, *, scale, symmetric, similarity_fct, rows=slice(None)) -> Tensor:
     if symmetric:
-        return symmetric_group_masked_infonce(anchors, candidates, anchor_groups, candidate_groups, all_anchors,
-                                              all_anchor_groups, scale, rank, world_size, rows=rows,
-                                              similarity_fct=similarity_fct)
-    return group_masked_infonce(anchors, candidates, anchor_groups, candidate_groups, scale, rank, world_size,
-                                rows=rows, similarity_fct=similarity_fct)
+        return symmetric_group_masked_infonce(batch, scale, rows=rows, similarity_fct=similarity_fct)
+    return _forward(batch, scale, rows, similarity_fct)
 
 
 class GroupMaskedMNRL(MultipleNegativesRankingLoss):
@@ -193,7 +199,7 @@ class GroupMaskedMNRL(MultipleNegativesRankingLoss):
         self.symmetric = symmetric
 
     def compute_loss_from_embeddings(self, embeddings: list[Tensor], labels: Tensor | None) -> Tensor:
-        return _loss(*_anchors_and_candidates(embeddings, labels, self.gather_across_devices), scale=self.scale,
+        return _loss(_anchors_and_candidates(embeddings, labels, self.gather_across_devices), scale=self.scale,
                      symmetric=self.symmetric, similarity_fct=self.similarity_fct)
 
 
@@ -239,23 +245,22 @@ class CachedGroupMaskedMNRL(CachedMultipleNegativesRankingLoss):
     def calculate_loss(
         self, reps: list[list[Tensor]], labels: Tensor | None = None, *, with_backward: bool = False
     ) -> Tensor:
-        anchors, candidates, anchor_groups, candidate_groups, all_anchors, all_anchor_groups, rank, world_size = (
-            _anchors_and_candidates([torch.cat(r) for r in reps], labels, self.gather_across_devices))
+        batch = _anchors_and_candidates([torch.cat(r) for r in reps], labels, self.gather_across_devices)
         # With backward: the chunks back-propagate into a detached copy of the candidates, whose
         # summed gradient then crosses the cat/all_gather once (one collective, not one per chunk).
         # The symmetric loss's anchor candidates are handled the same way.
-        leaves = [candidates, all_anchors] if self.symmetric and all_anchors is not anchors else [candidates]
+        several = batch.all_anchors is not batch.anchors
+        leaves = [batch.candidates, batch.all_anchors] if self.symmetric and several else [batch.candidates]
         detached = [t.detach().requires_grad_() for t in leaves] if with_backward else leaves
-        chunk_candidates = detached[0]
         # local anchors are the queries (and, without several processes, also the symmetric candidates)
-        chunk_all_anchors = detached[1] if len(detached) > 1 else anchors
-        b = anchors.size(0)
-        total = anchors.new_zeros(())
+        chunked = batch._replace(candidates=detached[0],
+                                 all_anchors=detached[1] if len(detached) > 1 else batch.anchors)
+        b = batch.anchors.size(0)
+        total = batch.anchors.new_zeros(())
         for begin in range(0, b, self.mini_batch_size):
             rows = slice(begin, min(begin + self.mini_batch_size, b))
-            chunk = _loss(anchors, chunk_candidates, anchor_groups, candidate_groups, chunk_all_anchors,
-                          all_anchor_groups, rank, world_size, scale=self.scale, symmetric=self.symmetric,
-                          similarity_fct=self.similarity_fct, rows=rows) * ((rows.stop - rows.start) / b)
+            chunk = _loss(chunked, scale=self.scale, symmetric=self.symmetric, similarity_fct=self.similarity_fct,
+                          rows=rows) * ((rows.stop - rows.start) / b)
             if with_backward:
                 chunk.backward()
                 chunk = chunk.detach()
