@@ -78,7 +78,7 @@ def cmd_tokenizer(args) -> int:
 def cmd_pairs(args) -> int:
     from .data.corpus import pairs_generator
     from .data.pairs import build_pairs
-    from .synth.coined import config_matcher as run_matcher
+    from .synth.run_relevance import run_matcher
 
     cfg = _config(args, {"pairs.pairs_per_group": args.pairs_per_group, "pairs.val_fraction": args.val_fraction,
                          "pairs.seed": args.seed, "pairs.hard_negatives": True if args.hard_negatives else None})

@@ -180,36 +180,3 @@ class KeyMatcher:
 
     def __len__(self) -> int:
         return len(self.irrelevant)
-
-
-def record_run_relevance(run, patterns: list[str]) -> None:
-    """Write a run's effective key patterns to its ``relevance.txt`` (``run`` is a
-    :class:`~tagbert.runs.RunFolder`; the patterns are those of its relevance config, with the
-    invented import namespaces of ``data.coined_imports``:
-    ``tagbert.synth.coined.run_relevance_patterns``), so the run keeps its meaning of "relevant"."""
-    from .files.atomic import write_text
-
-    header = "# irrelevant-key patterns this run was prepared with (tagbert prepare); '!' = always relevant\n"
-    write_text(run.relevance, header + "".join(p + "\n" for p in patterns))
-
-
-def run_matcher(run) -> KeyMatcher:
-    """The relevance definition a run folder (a path or a :class:`~tagbert.runs.RunFolder`) was
-    prepared with: its ``relevance.txt``; for a run prepared before that file existed, its
-    ``prepare_config.yaml``; else the bundled list. Evaluation measures a run by this, so a run
-    with its own ``relevance`` settings is judged by the meaning it was trained on. (Before a run
-    is prepared, its config's definition is ``tagbert.synth.coined.config_matcher``.)"""
-    from .config import load_config
-    from .errors import InputError
-    from .runs import RunFolder
-
-    run = run if isinstance(run, RunFolder) else RunFolder.at(run)
-    if run.relevance.is_file():
-        return KeyMatcher.from_patterns(read_pattern_file(run.relevance))
-    if run.prepare_config.is_file():
-        cfg = load_config(run.prepare_config)
-        if cfg.data.coined_imports:  # relevance.txt is older than coined imports: not a prepared run
-            raise InputError(f"{run.relevance} is missing, and {run.prepare_config} invents import "
-                             f"databases (data.coined_imports); run 'tagbert prepare' again")
-        return KeyMatcher.from_patterns(relevance_patterns(cfg.relevance))
-    return KeyMatcher.default()

@@ -19,7 +19,7 @@ and the model card read and write there, and the files inside its parts.
                           copies of loss.png, train_log.jsonl and pretrain_config.yaml)
 
 The relevance definition travels with the run: evaluation reads ``relevance.txt``
-(:func:`tagbert.relevance.run_matcher`), so a run prepared with ``relevance.extra`` or its own
+(:func:`tagbert.synth.run_relevance.run_matcher`), so a run prepared with ``relevance.extra`` or its own
 ``relevance.file`` is measured with the meaning of "relevant" it was trained on, even after that
 file changed or moved.
 """

@@ -43,7 +43,7 @@ def test_irrelevant_edits_of_every_set_keep_the_relevant_tags(world_run, metrics
     """Every irrelevant edit, in every evaluation set and the held-out families too, changes only
     irrelevant tags; every meaningful edit changes a relevant one."""
     from tagbert.evaluation.run_data import load_run
-    from tagbert.relevance import run_matcher
+    from tagbert.synth.run_relevance import run_matcher
     from tagbert.evaluation.edits import IRRELEVANT_EDITS
     from tagbert.evaluation.generalisation import build_generalisation
     from tagbert.evaluation.sensitivity import build_edits
@@ -71,7 +71,7 @@ def test_irrelevant_edits_of_every_set_keep_the_relevant_tags(world_run, metrics
 
 def test_held_out_extract_has_only_unseen_groups(world_run):
     from tagbert.evaluation.run_data import load_run
-    from tagbert.relevance import run_matcher
+    from tagbert.synth.run_relevance import run_matcher
     from tagbert.evaluation.generalisation import build_generalisation
 
     matcher = run_matcher(world_run)
@@ -85,7 +85,7 @@ def test_held_out_extract_has_only_unseen_groups(world_run):
 def test_evaluation_uses_the_runs_own_relevance(world_run):
     """A run prepared with relevance.extra=[surface] is evaluated with surface irrelevant."""
     from tagbert.evaluation.run_data import load_run
-    from tagbert.relevance import run_matcher
+    from tagbert.synth.run_relevance import run_matcher
     from tagbert.data.grouping import SPLITS  # noqa: F401  (the split names the held-out members come from)
 
     matcher = run_matcher(world_run)
@@ -115,7 +115,7 @@ def test_tagbert_pairs_with_the_run_config_builds_the_same_pairs_as_prepare(worl
 def test_the_relevant_tags_baseline_counts_by_the_runs_relevance(world_run):
     """bag-of-relevant-tags of a run prepared with relevance.extra=[surface] ignores surface."""
     from tagbert.evaluation.run_data import load_run
-    from tagbert.relevance import run_matcher
+    from tagbert.synth.run_relevance import run_matcher
     from tagbert.inference.specs import resolve_models
 
     m = run_matcher(world_run)

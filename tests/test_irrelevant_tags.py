@@ -389,11 +389,12 @@ def test_coined_databases_are_stable_new_and_varied():
 
 def test_coined_imports_join_the_generator_and_the_run_relevance():
     from tagbert.relevance import COINED_FAMILY as FAMILY
-    from tagbert.synth.coined import coined_databases, config_matcher
+    from tagbert.synth.coined import coined_databases
+    from tagbert.synth.run_relevance import run_matcher
     from tagbert.data.corpus import irrelevant_generator
 
     cfg = load_config(CONFIGS / "base.yaml", ["data.coined_imports=50", "data.family_weights.coined_imports=40"])
-    matcher = config_matcher(cfg)
+    matcher = run_matcher(cfg)
     gen = irrelevant_generator(cfg.data, matcher)
     namespaces = {db.namespace for db in coined_databases(50)}
     assert FAMILY in gen.families and all(f not in gen.families for f in cfg.data.heldout_families)
@@ -406,7 +407,7 @@ def test_coined_imports_join_the_generator_and_the_run_relevance():
                 drawn[ns] += 1
     assert len(drawn) > 30  # many databases, not one
     assert all(matcher.is_irrelevant(db.fields[0].key) for db in coined_databases(50))
-    assert not config_matcher(load_config(None)).is_irrelevant(coined_databases(1)[0].fields[0].key)
+    assert not run_matcher(load_config(None)).is_irrelevant(coined_databases(1)[0].fields[0].key)
     # without a matcher, the bundled list with the run's invented namespaces
     assert FAMILY in irrelevant_generator(cfg.data).families
     # a generator whose matcher lacks the invented namespaces would drop all they write: an error

@@ -9,8 +9,8 @@ import pytest
 
 from tagbert.config import RelevanceConfig, from_dict, load_config
 from tagbert.errors import ConfigError, InputError
-from tagbert.relevance import DEFAULT_LIST, KeyMatcher, read_pattern_file, record_run_relevance, run_matcher
-from tagbert.synth.coined import run_relevance_patterns
+from tagbert.relevance import DEFAULT_LIST, KeyMatcher, read_pattern_file
+from tagbert.synth.run_relevance import record_run_relevance, run_matcher, run_relevance_patterns
 from tagbert.tags import Tagset, parse
 
 HELSINKI = Path(str(resources.files("tagbert.resources").joinpath("osm", "helsinki.osm.pbf")))

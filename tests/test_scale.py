@@ -24,7 +24,7 @@ from tagbert.data.grouping import GroupIndex
 from tagbert.data.pairs import build_pairs, load_pairs, read_pairs
 from tagbert.runs import NO_GROUP, pair_files
 from tagbert.relevance import KeyMatcher
-from tagbert.synth.coined import config_matcher
+from tagbert.synth.run_relevance import run_matcher
 from tagbert.tags import parse
 
 from ._data import bundled_pairs, bundled_tagsets
@@ -123,7 +123,7 @@ def _config(name: str) -> tuple[PairsConfig, object, KeyMatcher | None]:
 
     before = ["data.coined_imports=0", "data.value_word_names=0", "data.real_values=0"] if name == "base_v2" else []
     base = load_config("configs/base.yaml", before)
-    matcher = config_matcher(base)
+    matcher = run_matcher(base)
     return base.pairs, irrelevant_generator(base.data, matcher), matcher
 
 

@@ -1,6 +1,7 @@
 """Loading run configs: YAML files (every problem with one is a ConfigError line), ``--set``
 overrides, the checked coercion of plain values into the section dataclasses of
-:mod:`tagbert.config.sections`, renamed keys, the configs shipped in the package, and saving."""
+:mod:`tagbert.config.sections` and :mod:`tagbert.config.run`, renamed keys, the configs shipped
+in the package, and saving."""
 from __future__ import annotations
 
 import dataclasses
@@ -12,7 +13,7 @@ from typing import Any, TypeVar
 import yaml
 
 from ..errors import ConfigError
-from .sections import RunConfig
+from .run import RunConfig
 
 T = TypeVar("T")
 

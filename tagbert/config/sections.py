@@ -1,46 +1,17 @@
-"""The run config's sections: the value rules, one dataclass per section (each field documented
-where it is declared, each section checking its own values when built) and ``RunConfig``, which
-holds them and checks the rules across sections. Loading them from YAML is
-:mod:`tagbert.config.loader`."""
+"""The run config's data sections: relevance, tokenizer, pairs and data (the corpus and the
+synthetic parts), one dataclass per section, each field documented where it is declared and each
+section checking its own values when built (:mod:`tagbert.config.checked`). The model and
+training sections and ``RunConfig``, which holds them all, are :mod:`tagbert.config.run`; loading
+them from YAML is :mod:`tagbert.config.loader`."""
 from __future__ import annotations
 
-import typing
 from dataclasses import dataclass, field
 
 from ..errors import ConfigError
+from .checked import AT_LEAST_0, AT_LEAST_1, FRACTION, FRACTION_BELOW_1, POSITIVE, Checked, one_of
 
-
-# -- value rules ----------------------------------------------------------------------------------
-# What a numeric or choice setting must satisfy, as (test, what the message says). Each section
-# checks its own values when it is built (``__post_init__``) and ``RunConfig`` the rules across
-# sections, so a config file, a --set override and a dataclass built in code fail the same way.
-LOSSES = ("cached", "plain", "cached_symmetric", "symmetric")
-_AT_LEAST_1 = (lambda v: v >= 1, "must be at least 1")
-_AT_LEAST_0 = (lambda v: v >= 0, "must be at least 0")
-_POSITIVE = (lambda v: v > 0, "must be greater than 0")
-_FRACTION = (lambda v: 0 <= v <= 1, "must be in [0, 1]")
-_FRACTION_BELOW_1 = (lambda v: 0 <= v < 1, "must be in [0, 1)")
-_ALL_OR_AT_LEAST_1 = (lambda v: v == -1 or v >= 1, "must be -1 (all) or at least 1")
 MIN_VOCAB_SIZE = 55
 """The 5 special tokens and 50 more: a smaller WordPiece vocabulary cannot spell tag text."""
-
-
-def _one_of(*choices: str) -> tuple:
-    return (lambda v: v in choices, "must be one of " + ", ".join(repr(c) for c in choices))
-
-
-class _Checked:
-    """A config section that checks its values on construction against ``rules``
-    (field -> (test, message)); a value no run can use is a ConfigError naming ``section.key``."""
-
-    section: typing.ClassVar[str] = ""
-    rules: typing.ClassVar[dict[str, tuple]] = {}
-
-    def __post_init__(self) -> None:
-        for key, (ok, rule) in self.rules.items():
-            value = getattr(self, key)
-            if not ok(value):
-                raise ConfigError(f"{self.section}.{key}: {rule}, got {value!r}")
 
 
 @dataclass
@@ -56,13 +27,13 @@ class RelevanceConfig:
 
 
 @dataclass
-class TokenizerConfig(_Checked):
+class TokenizerConfig(Checked):
     section = "tokenizer"
     rules = {"vocab_size": (lambda v: v >= MIN_VOCAB_SIZE,
                             f"must be at least {MIN_VOCAB_SIZE} (5 special tokens and 50 more)"),
-             "min_frequency": _AT_LEAST_0, "heldout_fraction": _FRACTION_BELOW_1,
-             "whole_tags": _one_of("none", "numbers", "classes", "all"), "max_texts": _AT_LEAST_1,
-             "class_tag_min_count": _AT_LEAST_1}
+             "min_frequency": AT_LEAST_0, "heldout_fraction": FRACTION_BELOW_1,
+             "whole_tags": one_of("none", "numbers", "classes", "all"), "max_texts": AT_LEAST_1,
+             "class_tag_min_count": AT_LEAST_1}
 
     vocab_size: int = 8000
     """WordPiece vocabulary size. OSM tag text is a small language: ~8k covers keys, common
@@ -95,17 +66,17 @@ class TokenizerConfig(_Checked):
 
 
 @dataclass
-class PairsConfig(_Checked):
+class PairsConfig(Checked):
     section = "pairs"
-    rules = {"pairs_per_group": _AT_LEAST_1, "val_fraction": _FRACTION_BELOW_1,
-             "augment_multi_member": _FRACTION, "drop_irrelevant": _FRACTION, "transplant_max": _AT_LEAST_0,
-             "generated_irrelevant": _FRACTION, "anchor_irrelevant": _FRACTION, "generated_max_tags": _AT_LEAST_1,
-             "swap_names": _FRACTION,
-             "focus_keys_weight": _POSITIVE, "numeric_neighbors": _FRACTION,
-             "class_negatives": _FRACTION, "class_negative_brand": _FRACTION,
-             "class_rows": _FRACTION, "class_value_power": _FRACTION,
-             "shard_rows": _AT_LEAST_1, "row_group_rows": _AT_LEAST_1, "max_donors": _AT_LEAST_1, "max_relevant_tags": _AT_LEAST_1,
-             "max_values_per_key": _AT_LEAST_1, "max_names": _AT_LEAST_1}
+    rules = {"pairs_per_group": AT_LEAST_1, "val_fraction": FRACTION_BELOW_1,
+             "augment_multi_member": FRACTION, "drop_irrelevant": FRACTION, "transplant_max": AT_LEAST_0,
+             "generated_irrelevant": FRACTION, "anchor_irrelevant": FRACTION, "generated_max_tags": AT_LEAST_1,
+             "swap_names": FRACTION,
+             "focus_keys_weight": POSITIVE, "numeric_neighbors": FRACTION,
+             "class_negatives": FRACTION, "class_negative_brand": FRACTION,
+             "class_rows": FRACTION, "class_value_power": FRACTION,
+             "shard_rows": AT_LEAST_1, "row_group_rows": AT_LEAST_1, "max_donors": AT_LEAST_1, "max_relevant_tags": AT_LEAST_1,
+             "max_values_per_key": AT_LEAST_1, "max_names": AT_LEAST_1}
 
     pairs_per_group: int = 20
     """(anchor, positive) pairs drawn per relevant group (paper: 20)."""
@@ -139,7 +110,7 @@ class PairsConfig(_Checked):
     another one seen with that key, or a tag removed or added)."""
     focus_keys_weight: float = 1.0
     """How much more often a one-edit hard negative edits a road/lane or POI-class key
-    (tagbert/data/pairs.py FOCUS_KEYS) than any other meaningful key of the anchor."""
+    (tagbert/data/pair_sampling.py FOCUS_KEYS) than any other meaningful key of the anchor."""
     numeric_neighbors: float = 0.0
     """Probability that a numeric value (``lanes=2``, ``maxspeed=50``, ``30 mph``) is edited to a
     neighboring number (3, 60, 40 mph) rather than to another value seen with the key, so the
@@ -191,12 +162,12 @@ class PairsConfig(_Checked):
 
 
 @dataclass
-class DataConfig(_Checked):
+class DataConfig(Checked):
     section = "data"
-    rules = {"synthetic_tagsets": _AT_LEAST_0, "synthetic_irrelevant": _FRACTION,
-             "heldout_presets": _FRACTION_BELOW_1, "synthetic_irrelevant_max_tags": _AT_LEAST_1,
-             "long_notes": _FRACTION, "coined_imports": _AT_LEAST_0, "real_values": _FRACTION,
-             "value_word_names": _FRACTION}
+    rules = {"synthetic_tagsets": AT_LEAST_0, "synthetic_irrelevant": FRACTION,
+             "heldout_presets": FRACTION_BELOW_1, "synthetic_irrelevant_max_tags": AT_LEAST_1,
+             "long_notes": FRACTION, "coined_imports": AT_LEAST_0, "real_values": FRACTION,
+             "value_word_names": FRACTION}
 
     inputs: list[str] = field(default_factory=lambda: ["bundled"])
     """OSM files (.osm.pbf, .osm, .osm.bz2). ``bundled`` means the extracts shipped in the package."""
@@ -220,8 +191,8 @@ class DataConfig(_Checked):
     this run, so that ``tagbert eval`` can measure invariance to keys the model never saw varied."""
     family_weights: dict[str, float] = field(default_factory=dict)
     """Weights that replace the irrelevant-tag generator's default for the families named (how
-    often a family is drawn, before each kind of element's affinity; tagbert/synth/irrelevant.py
-    _FAMILY_WEIGHT), e.g. ``{notes: 4}``. Empty: the defaults."""
+    often a family is drawn, before each kind of element's affinity; tagbert/synth/tables.py
+    FAMILY_WEIGHT), e.g. ``{notes: 4}``. Empty: the defaults."""
     long_notes: float = 0.0
     """Share of generated ``note``/``fixme`` values written as 2-4 sentences (which name shops,
     lanes, stops, as real notes do) instead of a short template: real long notes are free text
@@ -267,107 +238,3 @@ class DataConfig(_Checked):
         for f, w in self.family_weights.items():
             if isinstance(w, bool) or not isinstance(w, (int, float)) or w < 0:
                 raise ConfigError(f"data.family_weights.{f} must be a number >= 0, got {w!r}")
-
-
-@dataclass
-class ModelConfig(_Checked):
-    """The BERT encoder. Hidden size 144 is the paper's; the rest trades quality for CPU time."""
-
-    section = "model"
-    rules = {"hidden_size": _AT_LEAST_1, "num_layers": _AT_LEAST_1, "num_heads": _AT_LEAST_1,
-             "intermediate_size": _AT_LEAST_1, "max_seq_length": (lambda v: v >= 3, "must be at least 3"),
-             "dropout": _FRACTION_BELOW_1, "init_std": _POSITIVE}
-
-    hidden_size: int = 144
-    """Width of every token vector and of the [CLS] tagset embedding (paper: 144)."""
-    num_layers: int = 4
-    """Transformer layers. Four 144-d layers train at a few thousand tagsets/s on 2 cores."""
-    num_heads: int = 4
-    """Attention heads; must divide hidden_size (144 / 4 = 36 dims per head)."""
-    intermediate_size: int = 576
-    """Feed-forward width, the usual 4 x hidden_size."""
-    max_seq_length: int = 64
-    """Tokens per tagset incl. [CLS]/[SEP]; longer ones are truncated. The bundled data has a median
-    of ~27 and a 95th percentile of ~98 tokens; the tail is mostly names and addresses."""
-    dropout: float = 0.1
-    """Hidden and attention dropout (BERT's default)."""
-    init_std: float = 0.083
-    """Std of the random initial weights, ~1/sqrt(hidden_size). BERT's 0.02 is tuned for 768-d;
-    at 144-d it leaves attention so weak that every [CLS] vector starts at cosine ~0.999 to every
-    other, and InfoNCE sits at ln(batch) for many steps. At 0.083 they start near 0.9."""
-
-    def __post_init__(self) -> None:
-        super().__post_init__()
-        if self.hidden_size % self.num_heads:
-            raise ConfigError(f"model.num_heads: must divide model.hidden_size={self.hidden_size}, "
-                              f"got {self.num_heads}")
-
-
-@dataclass
-class TrainConfig(_Checked):
-    section = "train"
-    rules = {"loss": _one_of(*LOSSES), "batch_size": _AT_LEAST_1, "mini_batch_size": _AT_LEAST_1, "epochs": _POSITIVE,
-             "max_steps": _ALL_OR_AT_LEAST_1, "learning_rate": _POSITIVE, "warmup_ratio": _FRACTION,
-             "weight_decay": _AT_LEAST_0, "scale": _POSITIVE, "eval_steps": _AT_LEAST_1,
-             "eval_pairs": _ALL_OR_AT_LEAST_1, "eval_triplets": _ALL_OR_AT_LEAST_1, "save_steps": _AT_LEAST_1, "save_total_limit": _AT_LEAST_1,
-             "logging_steps": _AT_LEAST_1, "num_workers": _AT_LEAST_0, "class_batches": _FRACTION,
-             "mixed_precision": _one_of("no", "fp16", "bf16")}
-
-    loss: str = "cached"
-    """``cached`` (GradCache: memory set by mini_batch_size) or ``plain`` MNRL, each anchor ->
-    candidates only; ``cached_symmetric`` / ``symmetric`` also score positive -> anchors and average
-    both directions, as the paper's released script (CachedMultipleNegativesSymmetricRankingLoss)."""
-    batch_size: int = 512
-    """Pairs per optimizer step; every other pair in the batch is a negative (paper: 5120)."""
-    mini_batch_size: int = 128
-    """Forward/backward chunk of the cached loss; peak memory depends on this, not batch_size."""
-    epochs: float = 4.0
-    """Passes over the training pairs (paper: 4)."""
-    max_steps: int = -1
-    """Stop after this many optimizer steps (-1: run all epochs)."""
-    learning_rate: float = 1e-3
-    """Peak AdamW learning rate. A from-scratch 144-d BERT tolerates far more than fine-tuning's 2e-5."""
-    warmup_ratio: float = 0.1
-    """Share of steps with linear warm-up; the rest decays linearly to zero."""
-    weight_decay: float = 0.01
-    scale: float = 20.0
-    """Inverse temperature of the cosine logits (sentence-transformers' default)."""
-    hard_negatives: bool = False
-    """Feed the pair dataset's ``negative`` column (one-edit hard negatives) to the loss."""
-    class_batches: float = 0.0
-    """Share of training batches whose anchors all have one class key (``shop``, ``cuisine`` ...),
-    so that the other anchors are negatives that only a class value tells apart (issue 26)."""
-    eval_steps: int = 50
-    """Validation loss on the held-out groups every this many steps."""
-    eval_pairs: int = 2048
-    """Validation pairs used for the periodic loss (a fixed seeded sample; -1: all). The loss is
-    an in-batch loss, so it is computed at the training batch size and compared to ln(batch)."""
-    eval_triplets: int = 2000
-    """Held-out one-edit triplets scored at every evaluation step and in results.json (a fixed
-    seeded sample of the validation rows; -1: all)."""
-    save_steps: int = 50
-    save_total_limit: int = 2
-    """Checkpoints kept (newest first); --resume continues from the last one."""
-    logging_steps: int = 10
-    seed: int = 0
-    num_workers: int = 0
-    """DataLoader worker processes (0: load in the training process)."""
-    mixed_precision: str = "no"
-    """``no``, ``fp16`` (the paper's) or ``bf16``: autocast on a GPU. A CPU run always trains in
-    float32 and says so (CPU autocast is slower than float32 for a model this small)."""
-
-
-@dataclass
-class RunConfig:
-    data: DataConfig = field(default_factory=DataConfig)
-    relevance: RelevanceConfig = field(default_factory=RelevanceConfig)
-    tokenizer: TokenizerConfig = field(default_factory=TokenizerConfig)
-    pairs: PairsConfig = field(default_factory=PairsConfig)
-    model: ModelConfig = field(default_factory=ModelConfig)
-    train: TrainConfig = field(default_factory=TrainConfig)
-
-    def __post_init__(self) -> None:
-        """The rules across sections (each section has checked its own values)."""
-        if self.train.hard_negatives and not self.pairs.hard_negatives:
-            raise ConfigError("train.hard_negatives: needs pairs.hard_negatives: true (otherwise the pairs "
-                              "have no negative column to feed the loss)")

@@ -40,8 +40,8 @@ class PrepareSummary:
 def prepare(cfg: RunConfig, *, progress: bool = True, overwrite: bool = False) -> PrepareSummary:
     from .corpus import pairs_generator, write_corpus
     from .pairs import build_pairs
-    from ..relevance import KeyMatcher, record_run_relevance
-    from ..synth.coined import run_relevance_patterns
+    from ..relevance import KeyMatcher
+    from ..synth.run_relevance import record_run_relevance, run_relevance_patterns
     from .tokenizer import train_tokenizer
 
     from ..files.rules import check_replaceable

@@ -10,7 +10,7 @@ from pathlib import Path
 
 from ..errors import InputError
 from ..files.atomic import write_text
-from ..relevance import run_matcher
+from ..synth.run_relevance import run_matcher
 from .run_data import load_run, real_part
 from .evaluators import (SUITES, ClassSeparation, Evaluator, Figures, Generalisation, LinearProbes, Neighbors,
                          PoiRetrieval, Retrieval, Sensitivity)

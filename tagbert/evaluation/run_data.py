@@ -1,14 +1,15 @@
 """A run folder as the evaluation reads it: its tagsets, the members of its held-out (validation)
 groups, its validation pairs, each tagset's corpus source, and the relevance definition it was
-prepared with (:func:`tagbert.relevance.run_matcher`)."""
+prepared with (:func:`tagbert.synth.run_relevance.run_matcher`)."""
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..errors import InputError
-from ..relevance import KeyMatcher, run_matcher
+from ..relevance import KeyMatcher
 from ..runs import RunFolder
+from ..synth.run_relevance import run_matcher
 from ..tags import Tagset, parse, serialize
 
 

@@ -23,8 +23,8 @@ import functools
 import random
 from dataclasses import dataclass
 
-from ..relevance import KeyMatcher, families, read_pattern_file, relevance_patterns
-from .values import fill, random_uuid
+from ..relevance import families, read_pattern_file
+from .random_values import fill, random_uuid
 
 
 _CONSONANTS = "bcdfghjklmnprstvz"
@@ -205,20 +205,3 @@ def coined_patterns(count: int) -> list[str]:
     """The key patterns (``namespace:*``) of the first ``count`` invented databases."""
     return [f"{db.namespace}:*" for db in coined_databases(count)]
 
-
-def run_relevance_patterns(cfg) -> list[str]:
-    """The key patterns of a RunConfig: those of ``cfg.relevance``
-    (:func:`tagbert.relevance.relevance_patterns`), plus ``namespace:*`` for each invented import
-    database of ``cfg.data.coined_imports``, which the run's generator writes as irrelevant tags.
-    ``tagbert prepare`` records them in the run's ``relevance.txt``."""
-    patterns = relevance_patterns(cfg.relevance)
-    if cfg.data.coined_imports:
-        patterns += coined_patterns(cfg.data.coined_imports)
-    return patterns
-
-
-def config_matcher(cfg) -> KeyMatcher:
-    """The relevance definition a RunConfig gives (:func:`run_relevance_patterns`): what
-    ``tagbert prepare`` records in the run folder and ``tagbert pairs`` groups by. A prepared run's
-    definition is what it recorded: :func:`tagbert.relevance.run_matcher`."""
-    return KeyMatcher.from_patterns(run_relevance_patterns(cfg))

@@ -11,7 +11,7 @@ from ..relevance import KeyMatcher
 from .languages import LANGS, Word
 from .tables import (BRAND_GENERIC, BRAND_HEADS, BRAND_SYLLABLES, BRAND_TAILS, BRAND_WORDS, LOCALES, LONG_NOTES,
                      TEXTS, US_DIRECTIONS, US_STATES, US_STREET_TYPES)
-from .values import cap, fill, slug, tidy
+from .random_values import cap, fill, slug, tidy
 
 # -- the kind and country of the base -------------------------------------------------------------
 _HIGHWAY_NODES = frozenset("crossing traffic_signals street_lamp stop give_way turning_circle milestone "

@@ -8,7 +8,7 @@ from collections.abc import Callable
 from .context import NAME_GROUPS, Context, Tags, some
 from .languages import LANGS
 from .tables import NAME_LANGS_LATIN
-from .values import fill, qid, slug
+from .random_values import fill, qid, slug
 
 
 def _names(ctx: Context) -> Tags:

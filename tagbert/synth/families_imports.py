@@ -9,7 +9,7 @@ from collections.abc import Callable
 from .context import Context, Tags, id_and_some, some
 from .languages import LANGS
 from .tables import CFCC, CFCC_ANY, EU_IMPORTS, GNIS_CLASS, GNS_DSG, MML_CLASS, NHD_TYPES, US_STREET_TYPES
-from .values import fill, iso_date, random_date, random_uuid, weighted
+from .random_values import fill, iso_date, random_date, random_uuid, weighted
 
 
 def _tiger(ctx: Context) -> Tags:

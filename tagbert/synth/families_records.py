@@ -9,7 +9,7 @@ from collections.abc import Callable
 from .context import Context, Tags, some
 from .tables import (ATTRIBUTION, CHECK_DATE_KEYS, COUNTRY_SOURCES, CREATED_BY, FIXME_ASPECTS, NOTE_ASPECTS, OLD_REFS,
                      REFS, SOURCE_SUBKEYS, SOURCE_VALUES, SOURCES)
-from .values import fill, iso_date, random_uuid, weighted
+from .random_values import fill, iso_date, random_uuid, weighted
 
 
 def _refs(ctx: Context) -> Tags:

@@ -51,7 +51,7 @@ from .context import Context, Tags, country_hint, element_kind
 from .families_identity import IDENTITY_BUNDLES
 from .families_imports import IMPORT_BUNDLES
 from .families_records import RECORD_BUNDLES
-from .values import tidy, weighted
+from .random_values import tidy, weighted
 from .tables import (AFFINITY, COINED_WEIGHT, EU_IMPORTS, FAMILY_COUNTRIES, FAMILY_WEIGHT, LOCALES,
                      N_FAMILIES_DECAY, RARE)
 
@@ -143,7 +143,7 @@ class IrrelevantTagGenerator:
             missed = [db.namespace for db in self.coined if not self.matcher.is_irrelevant(db.fields[0].key)]
             if missed:
                 raise ValueError(f"{len(missed)} invented import namespaces ({missed[0]}:* ...) are relevant to the "
-                                 "matcher: build it from the run's patterns (tagbert.synth.coined.config_matcher), which "
+                                 "matcher: build it from the run's patterns (tagbert.synth.run_relevance.run_matcher), which "
                                  "adds their namespace:* patterns")
 
     def _family_weights(self, kind: str, hint: str | None) -> dict[str, float]:

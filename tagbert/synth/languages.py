@@ -11,7 +11,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from functools import lru_cache
 
-from .values import cap, iso_date, slug, tidy
+from .random_values import cap, iso_date, slug, tidy
 from .scripts import RENDERERS
 from .tables import (GROUPS, JA, JA_TEMPLATES, KANA_ROWS, KO_FINAL, KO_FINAL_USED, KO_INITIAL, KO_MEDIAL,
                      KO_MEDIAL_USED, KO_TEMPLATES, LATIN, ROMAJI, SYLLABIC, VI_ONSETS, VI_RHYMES, VI_TEMPLATES,

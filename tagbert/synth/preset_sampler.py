@@ -37,7 +37,7 @@ Values by field type:
 * Free-text types (text, identifier, date, url, wikidata, tel, email, colour ...) are not used.
 
 ``roadspeed``, ``roadheight``, numbers by key, a few keyed combos and road surfaces take their
-values from ``tagbert.synth.field_values``.
+values from ``tagbert.synth.preset_values``.
 
 Determinism: everything is drawn from the given ``random.Random`` in list order (no set or dict
 iteration that depends on hashing, no ``hash()``), so a seed gives the same tagsets in any
@@ -54,7 +54,7 @@ from collections.abc import Callable, Iterable, Mapping
 from ..relevance import KeyMatcher
 from ..tags import Tagset
 from .choosing import choose, pick, pick_some, rank_index
-from .field_values import KEY_VALUES, KEYED_TYPES, SURFACE_BY_WAY, SURFACE_ROAD, road_dimension, speed
+from .preset_values import KEY_VALUES, KEYED_TYPES, SURFACE_BY_WAY, SURFACE_ROAD, road_dimension, speed
 from .presets import Field, Preset, load_presets
 
 FIELD_P = 0.5  # mean probability of filling one of a preset's `fields`

@@ -34,7 +34,7 @@ from importlib import resources
 from pathlib import Path
 
 from ..splits import in_share
-from .field_values import KEY_VALUES, KEYED_TYPES
+from .preset_values import KEY_VALUES, KEYED_TYPES
 
 DATA_FILE = "presets.json.gz"
 

@@ -1,4 +1,4 @@
-"""Values by key for the preset sampler: the values a mapper would write for keys whose iD field
+"""Plausible values by key for the preset sampler: the values a mapper would write for keys whose iD field
 lists no useful options, or lists them in an order that says nothing about popularity.
 
 * ``roadspeed``: km/h limits typical of the road class (``motorway``: 80–130, ``residential``:

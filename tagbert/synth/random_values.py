@@ -1,4 +1,4 @@
-"""Values of the shapes irrelevant tags have, shared by the irrelevant-tag families and the invented
+"""Random values of the shapes irrelevant tags have, shared by the irrelevant-tag families and the invented
 import databases: random ones (a pattern filled with digits and letters, a UUID, dates, Wikidata
 ids, a weighted choice) and text helpers (capitalise, tidy, slug)."""
 from __future__ import annotations
