@@ -172,7 +172,7 @@ def test_cli_tokenizer_and_pairs(tagsets, tmp_path, capsys):
 def test_neighbor_number_moves_one_step_in_the_same_format(value, allowed):
     import random
 
-    from tagbert.data.pair_sampling import neighbor_number
+    from tagbert.data.value_draws import neighbor_number
 
     seen = {neighbor_number(value, random.Random(i)) for i in range(40)}
     assert seen == allowed
@@ -182,7 +182,7 @@ def test_neighbor_number_moves_one_step_in_the_same_format(value, allowed):
 def test_neighbor_number_leaves_non_numbers_alone(value):
     import random
 
-    from tagbert.data.pair_sampling import neighbor_number
+    from tagbert.data.value_draws import neighbor_number
 
     assert neighbor_number(value, random.Random(0)) is None
 
@@ -270,7 +270,8 @@ def test_class_rows_add_class_negatives_beside_the_one_edit_rows():
     while the pairs_per_group rows are drawn as before; a road with no class key gets none.
     class_value_power 0 draws the new value uniformly, so a value seen once is drawn about as
     often as one seen a hundred times (by frequency: about once in a hundred)."""
-    from tagbert.data.pair_sampling import CLASS_KEYS, PairSampler, WeightedChoice
+    from tagbert.data.pair_sampling import CLASS_KEYS, PairSampler
+    from tagbert.data.value_draws import WeightedChoice
 
     members = ["shop=outdoor;wheelchair=yes", "shop=furniture", "shop=books", "amenity=pharmacy", "amenity=bar",
                "highway=residential;lanes=2", "highway=service;lanes=1",

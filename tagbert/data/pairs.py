@@ -39,7 +39,8 @@ from ..runs import GROUPS_FILE, PAIRS_META, pair_files  # the pair-file layout l
 from .bounded import Donors, Tags
 from .group_members import Grouped, group_members, iter_split_groups, value_counts, write_members
 from .grouping import SPLITS, OtherSplit
-from .pair_sampling import PairSampler, SplitState, WeightedChoice
+from .pair_sampling import PairSampler, SplitState
+from .value_draws import WeightedChoice
 from .parquet_writers import Shards
 
 

@@ -17,6 +17,7 @@ from pathlib import Path
 
 from ..config import RunConfig, save_config
 from ..errors import InputError
+from ..files.rules import check_replaceable
 from ..runs import RunFolder
 from .callbacks import disk_full_is_one_line, finite_loss_callback, log_history_callback, write_log_history
 from .checkpoints import checkpoint_step, find_checkpoints
@@ -63,8 +64,6 @@ def pretrain(cfg: RunConfig, *, resume: bool = False, progress: bool = True, ove
     world, is_main = state.num_processes, state.is_main_process
     run = RunFolder.of(cfg)
     ckpt = _check_run(cfg, run, world, resume)
-    from ..files.rules import check_replaceable
-
     check_replaceable(run.model, "model", overwrite=overwrite)
     _note_threads(world, is_main)
     state.wait_for_everyone()  # every rank has looked before rank 0 removes anything
