@@ -10,7 +10,7 @@ import json
 import sys
 from pathlib import Path
 
-from .checks import check_input_file, check_input_folder, check_output_file, check_output_folder
+from .files.rules import check_input_file, check_input_folder, check_output_file, check_output_folder
 from .errors import InputError, TagbertError, error_line
 
 
@@ -78,7 +78,7 @@ def cmd_tokenizer(args) -> int:
 def cmd_pairs(args) -> int:
     from .data.corpus import pairs_generator
     from .data.pairs import build_pairs
-    from .synth.coined import run_matcher
+    from .synth.run_relevance import run_matcher
 
     cfg = _config(args, {"pairs.pairs_per_group": args.pairs_per_group, "pairs.val_fraction": args.val_fraction,
                          "pairs.seed": args.seed, "pairs.hard_negatives": True if args.hard_negatives else None})

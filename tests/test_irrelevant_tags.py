@@ -389,7 +389,8 @@ def test_coined_databases_are_stable_new_and_varied():
 
 def test_coined_imports_join_the_generator_and_the_run_relevance():
     from tagbert.relevance import COINED_FAMILY as FAMILY
-    from tagbert.synth.coined import coined_databases, run_matcher
+    from tagbert.synth.coined import coined_databases
+    from tagbert.synth.run_relevance import run_matcher
     from tagbert.data.corpus import irrelevant_generator
 
     cfg = load_config(CONFIGS / "base.yaml", ["data.coined_imports=50", "data.family_weights.coined_imports=40"])

@@ -9,8 +9,9 @@ import random
 from pathlib import Path
 
 from ..errors import InputError
-from ..io import write_text
-from .data import load_run, real_part, run_matcher
+from ..files.atomic import write_text
+from ..synth.run_relevance import run_matcher
+from .run_data import load_run, real_part
 from .evaluators import (SUITES, ClassSeparation, Evaluator, Figures, Generalisation, LinearProbes, Neighbors,
                          PoiRetrieval, Retrieval, Sensitivity)
 from .figures import read_panel, slugs_for

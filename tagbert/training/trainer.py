@@ -17,6 +17,7 @@ from pathlib import Path
 
 from ..config import RunConfig, save_config
 from ..errors import InputError
+from ..files.rules import check_replaceable
 from ..runs import RunFolder
 from .callbacks import disk_full_is_one_line, finite_loss_callback, log_history_callback, write_log_history
 from .checkpoints import checkpoint_step, find_checkpoints
@@ -63,8 +64,6 @@ def pretrain(cfg: RunConfig, *, resume: bool = False, progress: bool = True, ove
     world, is_main = state.num_processes, state.is_main_process
     run = RunFolder.of(cfg)
     ckpt = _check_run(cfg, run, world, resume)
-    from ..io import check_replaceable
-
     check_replaceable(run.model, "model", overwrite=overwrite)
     _note_threads(world, is_main)
     state.wait_for_everyone()  # every rank has looked before rank 0 removes anything
@@ -157,7 +156,7 @@ def _initial_model(cfg: RunConfig, run: RunFolder, world: int, is_main: bool, st
         return build_model(run.tokenizer, cfg.model, seed=cfg.train.seed)
     init_dir = run.root / "init"
     if is_main:
-        from ..io import atomic_path
+        from ..files.atomic import atomic_path
 
         with atomic_path(init_dir, is_dir=True, kind="model", overwrite=True) as tmp:  # the run's own
             save_initial_model(run.tokenizer, cfg.model, tmp, seed=cfg.train.seed)
@@ -241,7 +240,7 @@ def _write_outputs(model, trainer, cfg: RunConfig, run: RunFolder, seconds: floa
     from ..evaluation.figures import plot_losses
     from ..evaluation.probes import quick_probes
     from ..evaluation.triplets import heldout_triplets
-    from ..io import atomic_path, write_text
+    from ..files.atomic import atomic_path, write_text
     from ..inference.portable import write_portable
 
     t = cfg.train
@@ -270,7 +269,7 @@ def _write_outputs(model, trainer, cfg: RunConfig, run: RunFolder, seconds: floa
         model.save(str(tmp), create_model_card=False)
         write_portable(tmp, max_seq_length=cfg.model.max_seq_length)
         write_model_card(tmp, cfg, results, run)
-        for extra in (run.loss_plot, run.train_log, run.pretrain_config):
+        for extra in run.model_extras():
             if extra.exists():
                 shutil.copy2(extra, tmp / extra.name)
 
