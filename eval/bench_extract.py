@@ -38,7 +38,8 @@ import osmium
 from osmium.osm import mutable
 
 from tagbert.data.extract import extract
-from tagbert.io import atomic_path, bundled_osm_files
+from tagbert.files.atomic import atomic_path
+from tagbert.files.bundled import bundled_osm_files
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -20,7 +20,8 @@ def main() -> int:
     ap.add_argument("--show", type=int, default=6, help="worst bases shown per edit type")
     args = ap.parse_args()
 
-    from tagbert.evaluation.data import load_run, real_part, run_matcher
+    from tagbert.evaluation.run_data import load_run, real_part
+    from tagbert.synth.run_relevance import run_matcher
     from tagbert.evaluation.metrics import paired_cosine
     from tagbert.evaluation.sensitivity import build_edits
     from tagbert.inference.model import load_model, quiet_transformers
