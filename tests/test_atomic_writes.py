@@ -326,7 +326,7 @@ class Npy(Writer):
     missing = None  # no tagbert reader: compared as bytes
 
     def write(self, dest, version):
-        from tagbert.inference.embedding import write_embeddings
+        from tagbert.inference.embed_io import write_embeddings
 
         write_embeddings(np.full((2, 4), float(version), np.float32), ["a=1", "b=2"], "npy", str(dest))
 

@@ -14,6 +14,7 @@ PACKAGE = Path(__file__).resolve().parent.parent / "tagbert"
 # lower layers first; a module may import its own layer and the layers before it
 LAYERS = ("core", "synth", "data", "inference", "evaluation", "training", "entry")
 ENTRY = {"tagbert", "tagbert.cli", "tagbert.pretrain"}  # the API facade and the two entry points
+ENTRY_PACKAGES = {"commands"}  # subpackages of the entry layer (tagbert/commands/: the CLI's commands)
 CORE_PACKAGES = {"config"}  # subpackages that belong to the core layer (tagbert/config/)
 MAX_LINES = 400
 MAX_TOP_LEVEL = 12
@@ -33,9 +34,9 @@ MODULES = _modules()
 
 
 def layer(module: str) -> str:
-    if module in ENTRY:
-        return "entry"
     parts = module.split(".")
+    if module in ENTRY or (len(parts) > 1 and parts[1] in ENTRY_PACKAGES):
+        return "entry"
     if len(parts) > 1 and parts[1] in CORE_PACKAGES:
         return "core"
     return parts[1] if len(parts) > 2 or (len(parts) == 2 and parts[1] in LAYERS) else "core"

@@ -464,7 +464,7 @@ def sandbox(tmp_path, monkeypatch):
 def test_eval_figure_names_from_hostile_model_names_stay_inside(sandbox, untrained_model, tiny_run):
     """Figures are named after the models; model folder names with ``/``, ``..``, ``\\``, a
     246-character name, or two names that clean up to the same file name."""
-    from tagbert.evaluation.benchmark import run_eval
+    from tagbert.evaluation.runner import run_eval
 
     models = sandbox.box / "models"
     long = "..\\..\\" + "n" * 240  # backslashes (a Windows separator); too long for a file name

@@ -1,17 +1,17 @@
-"""Embed tagsets with a trained model: parsing inputs, length-sorted batching, truncation warnings,
-output formats. ``tagbert embed`` is a thin wrapper around this module."""
+"""Embed tagsets with a trained model: the :class:`Embedder` every command runs a model folder with
+(ONNX Runtime or torch), with length-sorted batching and truncation warnings. What ``tagbert
+embed`` reads and writes is :mod:`tagbert.inference.embed_io`."""
 from __future__ import annotations
 
-import json
-import sys
 import warnings
-from collections.abc import Iterable, Iterator
+from collections.abc import Iterable
 from pathlib import Path
 
 import numpy as np
 
-from ..errors import InputError, TagParseError
-from ..tags import Tagset, parse, parse_json, serialize_each
+from ..errors import InputError
+from ..tags import Tagset, serialize_each
+from .resolve import ModelRef, as_ref
 
 
 def unit(x: np.ndarray, dtype=np.float32) -> np.ndarray:
@@ -27,71 +27,64 @@ def default_model_path() -> Path:
     return resolve_model(None)
 
 
-def parse_line(line: str, where: str) -> Tagset:
-    """One input line: a JSON object of tags (JSON Lines) or a ``key=value;...`` string."""
-    text = line.strip()
-    try:
-        return parse_json(text) if text.startswith("{") else parse(text)
-    except TagParseError as e:
-        raise TagParseError(f"{where}: {e}") from None
-
-
-def read_tagset_lines(path: str | Path) -> Iterator[Tagset]:
-    """Tagsets from a file (``-`` is stdin), one per non-blank line; errors name the line."""
-    if str(path) == "-":
-        data = sys.stdin.buffer.read()
-        name = "<stdin>"
-    else:
-        from ..checks import check_input_file
-
-        p = check_input_file(path, "a file of tagsets")
-        data, name = p.read_bytes(), str(p)
-    for lineno, raw in enumerate(data.split(b"\n"), 1):
-        try:
-            line = raw.decode("utf-8")
-        except UnicodeDecodeError as e:
-            raise InputError(f"{name}:{lineno}: invalid UTF-8 at byte {e.start}") from None
-        if line.strip():
-            yield parse_line(line, f"{name}:{lineno}")
+def embedding_width(st_model) -> int:
+    """A SentenceTransformer's embedding width (the method's name changed in sentence-transformers 6)."""
+    dim = getattr(st_model, "get_embedding_dimension", None) or st_model.get_sentence_embedding_dimension
+    return int(dim())
 
 
 BACKENDS = ("onnx", "torch")
+NO_MODEL_AT = ("no model at {path}: use --model tagbert-base, train one with ./scripts/quickstart.sh, "
+               "or pass --model PATH / set TAGBERT_MODEL")
 
 
 class Embedder:
     """A loaded model plus the bookkeeping ``tagbert embed`` needs.
 
-    ``backend="onnx"`` (the default) runs the folder's ONNX graph under ONNX Runtime and never
-    imports torch (:mod:`tagbert.inference.onnx_encoder`); ``"torch"`` runs sentence-transformers. Both give
-    the same vectors. A folder without [CLS] pooling has no ONNX graph and always runs on torch."""
+    ``model`` is a model argument (:func:`tagbert.inference.resolve.resolve`) or a resolved
+    :class:`~tagbert.inference.resolve.ModelRef`. ``backend="onnx"`` (the default) runs the
+    folder's ONNX graph under ONNX Runtime and never imports torch
+    (:mod:`tagbert.inference.onnx_encoder`); ``"torch"`` runs sentence-transformers. Both give the
+    same vectors. A folder the graph does not fit (:attr:`ModelRef.onnx_exact`: no [CLS] pooling)
+    always runs on torch; :meth:`around` wraps a loaded SentenceTransformer (the baselines)."""
 
-    def __init__(self, model_path: str | Path | None = None, device: str | None = None, *, backend: str = "onnx"):
-        from .pretrained import check_model_folder
-        from .onnx_encoder import has_cls_pooling, load_tokenizer_json
-        from .pretrained import resolve_model
-
+    def __init__(self, model: ModelRef | str | Path | None = None, device: str | None = None, *,
+                 backend: str = "onnx"):
         if backend not in BACKENDS:
             raise InputError(f"unknown backend {backend!r}; choose one of {', '.join(BACKENDS)}")
-        self.path = resolve_model(model_path)
-        if not self.path.exists():
-            raise InputError(f"no model at {self.path}: use --model tagbert-base, train one with "
-                             f"./scripts/quickstart.sh, or pass --model PATH / set TAGBERT_MODEL")
-        check_model_folder(self.path)
-        self.backend = backend if has_cls_pooling(self.path) else "torch"
+        self.ref = as_ref(model, missing=NO_MODEL_AT)
+        if self.ref.folder is None:
+            raise InputError(f"{self.ref.spec!r} is a baseline, not a model folder")
+        self.path = self.ref.folder
+        self.backend = backend if self.ref.onnx_exact else "torch"
         if self.backend == "onnx":
             from .onnx_encoder import OnnxEncoder
 
-            self.model = OnnxEncoder(self.path)
-            self.max_length, self.dimension = self.model.max_length, self.model.dimension
+            self._attach(OnnxEncoder(self.path))
         else:
             from .model import load_model, quiet_transformers
 
             quiet_transformers()
-            self.model = load_model(self.path, device=device)
-            self.max_length = int(self.model.max_seq_length)
-            dim = getattr(self.model, "get_embedding_dimension", None) or self.model.get_sentence_embedding_dimension
-            self.dimension = int(dim())
-        self.tokenizer = load_tokenizer_json(self.path) if (self.path / "tokenizer.json").is_file() else None
+            self._attach(load_model(self.ref, device=device))
+
+    @classmethod
+    def around(cls, st_model, path: Path | None = None) -> "Embedder":
+        """An Embedder of a SentenceTransformer already loaded (minilm, random-tagbert), on torch."""
+        self = cls.__new__(cls)
+        self.ref, self.path, self.backend = None, path, "torch"
+        self._attach(st_model)
+        return self
+
+    def _attach(self, model) -> None:
+        from .onnx_encoder import load_tokenizer_json
+
+        self.model = model
+        if self.backend == "onnx":
+            self.max_length, self.dimension = model.max_length, model.dimension
+        else:
+            self.max_length, self.dimension = int(model.max_seq_length), embedding_width(model)
+        path = self.path
+        self.tokenizer = load_tokenizer_json(path) if path is not None and (path / "tokenizer.json").is_file() else None
 
     def texts(self, tagsets: Iterable[Tagset | str | dict]) -> list[str]:
         return serialize_each(tagsets)
@@ -143,36 +136,3 @@ def _tag_spans(text: str) -> list[str]:
         else:
             tags[-1] += ";" + part
     return tags
-
-
-# -- output ---------------------------------------------------------------------------------------
-FORMATS = ("json", "jsonl", "npy", "parquet")
-
-
-def write_embeddings(vectors: np.ndarray, texts: list[str], fmt: str, output: str | None) -> None:
-    """json: one JSON array per line; jsonl: {"tagset", "embedding"} per line; npy: a float32
-    (n, d) array (needs --output); parquet: an embedding store (needs --output, see store.py)."""
-    from ..io import atomic_path, write_text
-
-    if fmt not in FORMATS:
-        raise InputError(f"unknown format {fmt!r}; choose one of {', '.join(FORMATS)}")
-    if fmt in ("npy", "parquet") and not output:
-        raise InputError(f"--format {fmt} writes a binary file: give --output FILE")
-    if fmt == "npy":
-        with atomic_path(output) as tmp:
-            with open(tmp, "wb") as f:
-                np.save(f, vectors.astype(np.float32))
-        return
-    if fmt == "parquet":
-        from .store import write_store
-
-        write_store(output, [parse(t) for t in texts], vectors)
-        return
-    lines = (json.dumps([round(float(x), 7) for x in v]) if fmt == "json" else
-             json.dumps({"tagset": t, "embedding": [round(float(x), 7) for x in v]}, ensure_ascii=False)
-             for t, v in zip(texts, vectors))
-    if output:
-        write_text(output, "".join(line + "\n" for line in lines))
-    else:
-        for line in lines:
-            sys.stdout.write(line + "\n")

@@ -14,9 +14,7 @@ its texts. Every load checks the folder (sizes, dtypes, a sample of the faiss ve
 is refused rather than answering with the old corpus. Without ``-o``, index folders live in a cache (``$TAGBERT_CACHE``, else
 ``$XDG_CACHE_HOME/tagbert``, else ``~/.cache/tagbert``) under ``neighbors/<key>``, where the key
 hashes the model's and the corpus's fingerprints: a model or corpus that changed has another key,
-so a stale index is never reused. Fingerprints hash bytes, not names: every file of a model folder
-that decides its output (weights, configs, tokenizer; not its card or logs), and the corpus file
-(for ``bundled``, the bundled extracts).
+so a stale index is never reused (the fingerprints: :mod:`tagbert.inference.fingerprints`).
 """
 from __future__ import annotations
 
@@ -31,72 +29,15 @@ import numpy as np
 from ..errors import InputError
 from ..io import OSM_SUFFIXES, cache_dir
 from .embedding import unit
+from .fingerprints import corpus_fingerprint, is_index, model_fingerprint
+from .resolve import ModelRef, as_ref
 from ..tags import Tagset, parse, serialize
 
 FORMAT = 1
 FILES = ("texts.parquet", "embeddings.npy", "index.faiss", "meta.json")
-# files of a model folder that do not change what it computes
-_NOT_MODEL = {"README.md", "train_log.jsonl", "loss.png", "pretrain_config.yaml", "eval_report.md"}
 
 __all__ = ["NeighborIndex", "build_index", "open_index", "find_neighbors", "model_fingerprint",
            "corpus_fingerprint", "cache_dir", "is_index"]
-
-
-def is_index(path: str | os.PathLike | None) -> bool:
-    return path is not None and (Path(path) / "meta.json").is_file() and (Path(path) / "index.faiss").is_file()
-
-
-def _hash_files(files: list[Path], root: Path, *, names: bool = True) -> str:
-    """A hash of the files' bytes; with ``names``, of their names below ``root`` too (a model
-    folder or the bundled extracts: which file holds which bytes matters). A single corpus file
-    hashes without its name, so a renamed or copied corpus keeps its fingerprint."""
-    h = hashlib.sha256()
-    for f in sorted(files):
-        if names:
-            h.update(str(f.relative_to(root)).encode() + b"\0")
-        try:
-            with f.open("rb") as fh:
-                for block in iter(lambda: fh.read(1 << 20), b""):
-                    h.update(block)
-        except PermissionError:
-            raise InputError(f"{f}: permission denied") from None
-        except OSError as e:
-            raise InputError(f"{f}: cannot read it ({e.strerror or e})") from None
-        h.update(b"\0")
-    return h.hexdigest()
-
-
-def model_fingerprint(spec: str) -> str:
-    """A hash of what decides the model's embeddings: the model folder's files (a shipped name or
-    a run folder resolves to its model folder; the folder checks run first), or the baseline's
-    name (a bag of tags is a function of the corpus, whose fingerprint is taken separately)."""
-    from .specs import checked_model_folder
-
-    folder = checked_model_folder(spec)
-    if folder is None:
-        return f"baseline:{spec}"
-    files = [p for p in folder.rglob("*") if p.is_file() and p.name not in _NOT_MODEL]
-    return "model:" + _hash_files(files, folder)
-
-
-def corpus_fingerprint(corpus: str | os.PathLike | None) -> str:
-    """A hash of the corpus bytes (``None`` or ``bundled``: the bundled extracts; an index folder:
-    its texts)."""
-    from ..io import bundled_osm_files
-
-    if corpus is None or str(corpus) == "bundled":
-        files = bundled_osm_files()
-        return "bundled:" + _hash_files(files, files[0].parent)
-    p = Path(corpus)
-    if is_index(p):
-        return "index:" + _hash_files([p / "texts.parquet"], p, names=False)
-    if p.is_dir():
-        raise InputError(f"{p}: is a directory (a corpus is a tagsets Parquet, an OSM file, 'bundled' "
-                         f"or an index folder from 'tagbert index')")
-    if not p.is_file():
-        raise InputError(f"{p}: no such file (a corpus is a tagsets Parquet, an OSM file, 'bundled' "
-                         f"or an index folder from 'tagbert index')")
-    return "file:" + _hash_files([p], p.parent, names=False)
 
 
 def _corpus_texts(corpus: str | os.PathLike | None) -> list[str]:
@@ -119,21 +60,14 @@ def _corpus_texts(corpus: str | os.PathLike | None) -> list[str]:
     return texts
 
 
-def _embedder(model: str, texts: list[str], progress: bool = False, backend: str = "onnx"):
-    """The embed function of a model spec: a folder that reads tagbert's text through
-    :class:`tagbert.inference.embedding.Embedder` (ONNX Runtime by default, no torch import), anything else
-    (a baseline, a foreign folder, a ``SPEC@format``) as ``tagbert eval`` embeds it."""
-    from .specs import checked_model_folder, folder_text_format, resolve_models, split_text_format
+def _embed_fn(ref: ModelRef, texts: list[str], progress: bool = False, backend: str = "onnx"):
+    """The embed function of a resolved model (:func:`tagbert.inference.specs.embed_function`);
+    a bag of tags takes its vocabulary from ``texts``, the corpus."""
+    from .specs import Baselines, embed_function
 
-    folder = checked_model_folder(model)
-    if folder is not None and split_text_format(model)[1] is None and folder_text_format(folder) == "tagbert":
-        from .embedding import Embedder
-
-        embedder = Embedder(folder, backend=backend)
-        return lambda xs: embedder.embed_texts(list(xs), progress=progress, warn_truncation=False)
-    vocabulary = [parse(t) for t in texts] if model in ("bag-of-tags", "bag-of-relevant-tags") else None
-    [m] = resolve_models([model], vocabulary_tagsets=vocabulary, progress=progress)
-    return m.embed
+    vocabulary = [parse(t) for t in texts] if ref.kind in ("bag-of-tags", "bag-of-relevant-tags") else None
+    return embed_function(ref, backend=backend, progress_over=0 if progress else None,
+                          baselines=Baselines(vocabulary=vocabulary))
 
 
 @dataclass
@@ -234,7 +168,7 @@ def _check_sample(folder: Path, index, emb: np.ndarray, damaged) -> None:
         raise damaged("embeddings.npy", "rows are not unit-length vectors")
 
 
-def build_index(corpus: str | os.PathLike | None, model: str, out_dir: str | os.PathLike, *,
+def build_index(corpus: str | os.PathLike | None, model: ModelRef | str, out_dir: str | os.PathLike, *,
                 progress: bool = False, embed=None, overwrite: bool = False, backend: str = "onnx") -> NeighborIndex:
     """Embed ``corpus`` with ``model`` and write an index folder at ``out_dir`` (atomically; an
     existing folder only if it is an index folder, empty, or ``overwrite``)."""
@@ -246,11 +180,12 @@ def build_index(corpus: str | os.PathLike | None, model: str, out_dir: str | os.
 
     check_replaceable(out_dir, "index", overwrite=overwrite)  # before the embedding
     texts = _corpus_texts(corpus)
-    embed = embed or _embedder(model, texts, progress, backend)
+    ref = as_ref(model, baselines=True)
+    embed = embed or _embed_fn(ref, texts, progress, backend)
     emb = unit(embed(texts))
     index = faiss.IndexFlatIP(emb.shape[1])
     index.add(emb)
-    meta = {"format": FORMAT, "model": str(model), "model_fingerprint": model_fingerprint(model),
+    meta = {"format": FORMAT, "model": ref.spec, "model_fingerprint": model_fingerprint(ref),
             "corpus": _stored_corpus(corpus),
             "corpus_fingerprint": corpus_fingerprint(corpus), "count": len(texts), "dim": int(emb.shape[1])}
     with atomic_path(out_dir, is_dir=True, kind="index", overwrite=overwrite) as tmp:
@@ -273,7 +208,7 @@ def _stored_corpus(corpus: str | os.PathLike | None) -> str:
     return str(Path(corpus).resolve())
 
 
-def open_index(corpus: str | os.PathLike | None, model: str, *, progress: bool = False,
+def open_index(corpus: str | os.PathLike | None, model: ModelRef | str, *, progress: bool = False,
                backend: str = "onnx") -> tuple[NeighborIndex, bool]:
     """The index of ``corpus`` under ``model``, built (into the cache) if no current one exists.
     Returns (index, built). An index folder given as the corpus is used as is when it was built
@@ -282,7 +217,8 @@ def open_index(corpus: str | os.PathLike | None, model: str, *, progress: bool =
     an error, and a damaged cache entry is rebuilt with a note."""
     import sys
 
-    model_fp = model_fingerprint(model)
+    ref = as_ref(model, baselines=True)
+    model_fp = model_fingerprint(ref)
     if corpus is not None and is_index(corpus):
         found = NeighborIndex.load(corpus)  # a damaged folder: its one-line error
         src = _changed_source(found.meta)
@@ -300,7 +236,7 @@ def open_index(corpus: str | os.PathLike | None, model: str, *, progress: bool =
         except InputError as e:
             reason = str(e).split("; rebuild it")[0]
             print(f"tagbert: note: rebuilding the cached index {folder}, which is damaged ({reason})", file=sys.stderr)
-    return build_index(corpus, model, folder, progress=progress, overwrite=True, backend=backend), True  # the cache is ours
+    return build_index(corpus, ref, folder, progress=progress, overwrite=True, backend=backend), True  # the cache is ours
 
 
 def _changed_source(meta: dict) -> str | None:
@@ -317,14 +253,15 @@ def _changed_source(meta: dict) -> str | None:
     return src if changed else None
 
 
-def find_neighbors(tagset: str | Tagset, model: str, *, k: int = 10, corpus: str | os.PathLike | None = None,
+def find_neighbors(tagset: str | Tagset, model: ModelRef | str, *, k: int = 10, corpus: str | os.PathLike | None = None,
                    progress: bool = False, backend: str = "onnx") -> list[tuple[float, str]]:
     """``tagbert neighbors``: the ``k`` corpus tagsets nearest to ``tagset`` under ``model``.
     The corpus (default: the bundled extracts) is embedded once per model; later calls load the
     index (see :func:`open_index`)."""
-    from .embedding import parse_line
+    from .embed_io import parse_line
 
     query = serialize(tagset if isinstance(tagset, Tagset) else parse_line(tagset, "tagset"))
-    index, _ = open_index(corpus, model, progress=progress, backend=backend)
-    embed = _embedder(model, index.texts, backend=backend)
+    ref = as_ref(model, baselines=True)
+    index, _ = open_index(corpus, ref, progress=progress, backend=backend)
+    embed = _embed_fn(ref, index.texts, backend=backend)
     return index.search(embed([query]), k)[0]

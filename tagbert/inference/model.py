@@ -12,6 +12,7 @@ import tempfile
 from pathlib import Path
 
 from .pretrained import check_model_folder
+from .resolve import ModelRef
 from ..config import ModelConfig
 from ..errors import InputError
 
@@ -69,13 +70,16 @@ def build_model(tokenizer_dir: str | Path, cfg: ModelConfig | None = None, *, se
         return model_from_folder(tmp, cfg)
 
 
-def load_model(path: str | Path, device: str | None = None):
+def load_model(path: str | Path | ModelRef, device: str | None = None):
     """Load a model folder as a SentenceTransformer: safetensors weights only, never code from
-    the folder (see ``check_model_folder``); a folder the library cannot read is an InputError."""
+    the folder (see ``check_model_folder``; a :class:`ModelRef`'s folder is checked already); a
+    folder the library cannot read is an InputError."""
     from safetensors import SafetensorError
     from sentence_transformers import SentenceTransformer
 
-    p = check_model_folder(path)
+    if isinstance(path, ModelRef) and path.folder is None:
+        raise InputError(f"{path.spec!r} is a baseline, not a model folder")
+    p = path.folder if isinstance(path, ModelRef) else check_model_folder(path)
     try:
         return SentenceTransformer(str(p), device=device or "cpu", trust_remote_code=False,
                                    local_files_only=True, model_kwargs={"use_safetensors": True})

@@ -17,7 +17,8 @@ folder's is never used, so an edited or retrained folder gets a new graph. Build
 using a built graph does not.
 
 Only folders with [CLS] pooling (every folder tagbert writes) have an ONNX graph; any other folder
-(a plain Hugging Face BERT, mean pooling) is embedded with sentence-transformers.
+(a plain Hugging Face BERT, mean pooling) is embedded with sentence-transformers
+(:attr:`tagbert.inference.resolve.ModelRef.onnx_exact` decides).
 """
 from __future__ import annotations
 
@@ -48,19 +49,6 @@ def max_seq_length(folder: Path) -> int:
         if isinstance(value, int) and 0 < value < 1_000_000:
             return value
     raise InputError(f"{folder}: no maximum sequence length (sentence_bert_config.json or tokenizer_config.json)")
-
-
-def has_cls_pooling(folder: Path) -> bool:
-    """Whether the folder is a Transformer + [CLS] pooling sentence-transformers folder."""
-    try:
-        modules = json.loads((folder / "modules.json").read_text(encoding="utf-8"))
-        pooling = next(m for m in modules if m["type"].rsplit(".", 1)[-1] == "Pooling")
-        cfg = json.loads((folder / pooling["path"] / "config.json").read_text(encoding="utf-8"))
-    except (OSError, ValueError, KeyError, StopIteration, TypeError):
-        return False
-    if len(modules) != 2:
-        return False
-    return cfg.get("pooling_mode") == "cls" or cfg.get("pooling_mode_cls_token") is True
 
 
 def weights_digest(folder: Path) -> str:

@@ -158,7 +158,11 @@ def check_model_folder(path: str | Path) -> Path:
     from the folder, and no module may live outside it (module types are the library's check, at
     load). ``path`` may also be a shipped model's
     name (``tagbert-base``) or a run folder (see :func:`tagbert.inference.pretrained.resolve_model`)."""
-    p = resolve_model(path)
+    return check_folder(resolve_model(path))
+
+
+def check_folder(p: Path) -> Path:
+    """:func:`check_model_folder` of a folder path already resolved (:func:`resolve_model`)."""
     if not p.exists():
         raise InputError(f"model folder not found: {p}; use --model tagbert-base, train one with "
                          f"./scripts/quickstart.sh, or pass --model PATH")

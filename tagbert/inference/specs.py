@@ -1,4 +1,7 @@
-"""Models for ``tagbert eval``: every model is reduced to ``embed(list[str]) -> np.ndarray (n, d)``.
+"""Models for ``tagbert eval``, ``neighbors`` and ``index``: every resolved model
+(:class:`~tagbert.inference.resolve.ModelRef`) is reduced to ``embed(list[str]) -> np.ndarray (n, d)``
+by :func:`embed_function`; a folder runs on the :class:`~tagbert.inference.embedding.Embedder`
+(ONNX Runtime where the graph is exact, else torch).
 
 A model spec is a model folder (tagbert or any sentence-transformers folder) or a baseline name:
 
@@ -10,8 +13,8 @@ A model spec is a model folder (tagbert or any sentence-transformers folder) or 
   ``build_model`` on the run's tokenizer) with freshly initialised weights.
 
 Every suite writes tagsets as tagbert's ``key=value;...`` text. A model folder is fed the text
-format it reads (:func:`folder_text_format`): tagbert's own for a folder with a tagbert tokenizer,
-SDTagNet's ``key: value, `` for any other folder (SDTagNet's own encoder was trained on it), so
+format it reads (:func:`~tagbert.inference.resolve.folder_text_format`): tagbert's own for a
+folder with a tagbert tokenizer, SDTagNet's ``key: value, `` for any other folder (SDTagNet's own encoder was trained on it), so
 that a foreign checkpoint is scored fairly. ``SPEC@tagbert`` or ``SPEC@sdtagnet`` names the format
 (``tagbert eval tagbert-base tagbert-base@sdtagnet`` puts both side by side). The ``minilm``
 baseline reads tagbert's format, as it always has.
@@ -26,11 +29,12 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
+from .pretrained import SHIPPED
 from ..relevance import KeyMatcher
 from ..tags import Tagset, parse, serialize_sdtagnet
+from .embedding import Embedder
+from .resolve import BASELINES, ModelRef, as_ref
 
-BASELINES = ("minilm", "bag-of-tags", "bag-of-relevant-tags", "random-tagbert")
-TEXT_FORMATS = ("tagbert", "sdtagnet")
 EmbedFn = Callable[[list[str]], np.ndarray]
 
 
@@ -80,16 +84,6 @@ class BagOfTags:
         return out
 
 
-def _st_embed(model, batch_size: int = 256, progress: bool = False) -> EmbedFn:
-    def embed(texts: list[str]) -> np.ndarray:
-        if not texts:
-            dim = getattr(model, "get_embedding_dimension", None) or model.get_sentence_embedding_dimension
-            return np.zeros((0, dim()), dtype=np.float32)
-        return model.encode(list(texts), batch_size=batch_size, show_progress_bar=progress and len(texts) > 2000,
-                            convert_to_numpy=True, normalize_embeddings=False).astype(np.float32)
-    return embed
-
-
 def load_minilm():
     os.environ.setdefault("HF_HUB_OFFLINE", "1")
     try:
@@ -116,7 +110,9 @@ def randomize_weights(st_model, seed: int = 0):
     return st_model
 
 
-def random_tagbert(first_folder: Path | None, run_dir: Path | None, seed: int = 0):
+def random_tagbert(first_folder: ModelRef | Path | None, run_dir: Path | None, seed: int = 0):
+    """A SentenceTransformer of ``first_folder``'s architecture with fresh weights, else one built
+    on the run's tokenizer."""
     from .model import build_model, load_model, quiet_transformers
 
     quiet_transformers()
@@ -136,83 +132,74 @@ def _display_name(folder: Path, taken: set[str]) -> str:
     return name
 
 
-def split_text_format(spec: str) -> tuple[str, str | None]:
-    """``"tagbert-base@sdtagnet"`` -> ``("tagbert-base", "sdtagnet")``; no suffix: ``(spec, None)``."""
-    base, sep, fmt = spec.rpartition("@")
-    return (base, fmt) if sep and base and fmt in TEXT_FORMATS else (spec, None)
-
-
-def folder_text_format(folder: Path) -> str:
-    """The text format a model folder reads: ``tagbert`` when its tokenizer is tagbert's (its
-    pre-tokeniser splits ``key=`` at each ``;``; tokenizers with the SDTagNet step read both
-    formats as one), else ``sdtagnet``."""
-    import json
-
-    from ..data.pretokenize import PRE_TOKEN_PATTERN
-
-    try:
-        tok = json.loads((folder / "tokenizer.json").read_text(encoding="utf-8"))
-    except (OSError, ValueError):
-        return "sdtagnet"
-    ours = json.dumps(PRE_TOKEN_PATTERN)[1:-1]  # as it stands inside the JSON text
-    return "tagbert" if ours in json.dumps(tok.get("pre_tokenizer")) else "sdtagnet"
-
-
 def _as_sdtagnet(embed: EmbedFn) -> EmbedFn:
     return lambda texts: embed([serialize_sdtagnet(parse(t)) for t in texts])
 
 
-def checked_model_folder(spec: str) -> Path | None:
-    """The model folder a spec names, after the folder checks (None for a baseline); an unknown
-    bare name is a one-line InputError."""
-    from .pretrained import check_model_folder
-    from .pretrained import SHIPPED
-
-    spec = split_text_format(spec)[0]
-    if spec in BASELINES:
-        return None
-    p = Path(spec)
-    if spec not in SHIPPED and not p.exists() and "/" not in spec and "\\" not in spec and not spec.startswith("."):
-        raise InputError(f"unknown model {spec!r}: not a folder, not a shipped model ({', '.join(SHIPPED)}) "
-                         f"and not a baseline ({', '.join(BASELINES)})")
-    return check_model_folder(p)
+def _embed_of(embedder: Embedder, progress_over: int | None) -> EmbedFn:
+    """The embedder as an EmbedFn; a progress bar for calls of more than ``progress_over`` texts."""
+    return lambda texts: embedder.embed_texts(
+        list(texts), progress=progress_over is not None and len(texts) > progress_over, warn_truncation=False)
 
 
-def resolve_models(specs: list[str], *, vocabulary_tagsets: list[Tagset] | None = None,
+@dataclass
+class Baselines:
+    """What the baselines are built from: the run's tagsets (``vocabulary``, the bags of tags'
+    vocabulary, and ``common``: see :meth:`BagOfTags.from_tagsets`), the run's relevance
+    (``matcher``), and for random-tagbert the first model folder given or the run's tokenizer."""
+
+    vocabulary: list[Tagset] | None = None
+    common: list[Tagset] | None = None
+    matcher: KeyMatcher | None = None
+    first_folder: ModelRef | None = None
+    run_dir: Path | None = None
+    seed: int = 0
+
+
+def embed_function(ref: ModelRef, *, backend: str = "onnx", progress_over: int | None = None,
+                   baselines: Baselines | None = None) -> EmbedFn:
+    """The embed function of a resolved model: a folder on the Embedder (``backend``), fed the
+    text format it reads; a baseline built from ``baselines``."""
+    data = baselines or Baselines()
+    if ref.kind == "minilm":
+        return _embed_of(Embedder.around(load_minilm()), progress_over)
+    if ref.kind in ("bag-of-tags", "bag-of-relevant-tags"):
+        if data.vocabulary is None:
+            raise InputError(f"baseline {ref.spec!r} needs the run's tagsets (--run)")
+        return BagOfTags.from_tagsets(data.vocabulary, relevant_only=ref.kind == "bag-of-relevant-tags",
+                                      matcher=data.matcher, common=data.common or ())
+    if ref.kind == "random-tagbert":
+        return _embed_of(Embedder.around(random_tagbert(data.first_folder, data.run_dir, data.seed)), progress_over)
+    embed = _embed_of(Embedder(ref, backend=backend), progress_over)
+    return _as_sdtagnet(embed) if ref.text_format == "sdtagnet" else embed
+
+
+def _eval_name(ref: ModelRef, taken: set[str]) -> str:
+    if ref.folder is None:
+        return ref.spec
+    name = ref.base if ref.base in SHIPPED else _display_name(ref.folder, taken)
+    return name + (f"@{ref.suffix}" if ref.suffix else "")
+
+
+def resolve_models(specs: list[str | ModelRef], *, vocabulary_tagsets: list[Tagset] | None = None,
                    common_tagsets: list[Tagset] | None = None, run_dir: Path | None = None, seed: int = 0,
-                   progress: bool = False, matcher: KeyMatcher | None = None) -> list[EvalModel]:
-    """Turn model specs (folders or baseline names) into EvalModels; errors are one-line InputErrors.
-    ``matcher`` is the run's relevance definition, which ``bag-of-relevant-tags`` counts by."""
-    from .model import load_model, quiet_transformers
-    from .pretrained import SHIPPED, resolve_model
-
+                   progress: bool = False, matcher: KeyMatcher | None = None,
+                   backend: str = "onnx") -> list[EvalModel]:
+    """Turn model specs (folders or baseline names, or ModelRefs) into EvalModels; errors are
+    one-line InputErrors. Every folder is checked before any model loads. ``matcher`` is the
+    run's relevance definition, which ``bag-of-relevant-tags`` counts by."""
     if not specs:
         raise InputError("give at least one model (a model folder or one of: " + ", ".join(BASELINES) + ")")
-    folders = [f for f in map(checked_model_folder, specs) if f is not None]
-    first = folders[0] if folders else None
+    refs = [as_ref(s, baselines=True) for s in specs]
+    first = next((r for r in refs if r.folder is not None), None)
+    data = Baselines(vocabulary_tagsets, common_tagsets, matcher, first, run_dir, seed)
     out: list[EvalModel] = []
     taken: set[str] = set()
-    for s in specs:
-        if s == "minilm":
-            m = EvalModel("minilm", _st_embed(load_minilm(), progress=progress))
-        elif s in ("bag-of-tags", "bag-of-relevant-tags"):
-            if vocabulary_tagsets is None:
-                raise InputError(f"baseline {s!r} needs the run's tagsets (--run)")
-            m = EvalModel(s, BagOfTags.from_tagsets(vocabulary_tagsets, relevant_only=s == "bag-of-relevant-tags",
-                                                    matcher=matcher, common=common_tagsets or ()))
-        elif s == "random-tagbert":
-            m = EvalModel("random-tagbert", _st_embed(random_tagbert(first, run_dir, seed), progress=progress))
-        else:
-            quiet_transformers()
-            spec, fmt = split_text_format(s)
-            folder = resolve_model(spec)
-            name = spec if spec in SHIPPED else _display_name(folder, taken)
-            embed = _st_embed(load_model(folder), progress=progress)
-            if (fmt or folder_text_format(folder)) == "sdtagnet":
-                embed = _as_sdtagnet(embed)
-            m = EvalModel(name + (f"@{fmt}" if fmt else ""), embed, folder)
+    for ref in refs:
+        m = EvalModel(_eval_name(ref, taken), embed_function(ref, backend=backend, baselines=data,
+                                                             progress_over=2000 if progress else None), ref.folder)
         if m.name in taken:
-            raise InputError(f"model {s!r} given twice")
+            raise InputError(f"model {ref.spec!r} given twice")
         taken.add(m.name)
         out.append(m)
     return out

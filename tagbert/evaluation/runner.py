@@ -1,5 +1,6 @@
-"""``tagbert eval``: every suite's evaluator (:mod:`tagbert.evaluation.evaluators`, where the
-suites are described) over any set of models, plus metrics.json / report.md / figures. Every model
+"""The runner of ``tagbert eval`` (the repository's benchmark scripts are another thing): every
+suite's evaluator (:mod:`tagbert.evaluation.evaluators`, where the suites are described) over any
+set of models, plus metrics.json / report.md / figures. Every model
 sees exactly the same tagset strings: the evaluators build their data (edited and held-out texts)
 once, before any model runs."""
 from __future__ import annotations
@@ -20,10 +21,10 @@ from .report import render_report, tables
 
 def run_eval(model_specs: list[str], out_dir: str | Path, run_dir: str | Path = "runs/quickstart", *,
              suites=SUITES, max_bases: int = 3000, seed: int = 0, k: int = 10, panel: str | Path | None = None,
-             progress: bool = True) -> dict:
-    """Evaluate every model on every suite; write metrics.json, report.md and PNGs to ``out_dir``."""
-    from tqdm.auto import tqdm
-
+             progress: bool = True, backend: str = "onnx") -> dict:
+    """Evaluate every model on every suite; write metrics.json, report.md and PNGs to ``out_dir``.
+    Model folders run on ``backend`` (:class:`~tagbert.inference.embedding.Embedder`: ONNX Runtime
+    where the graph is exact, else torch)."""
     unknown = [s for s in suites if s not in SUITES]
     if unknown:
         raise InputError(f"unknown suite {unknown[0]!r}; choose from {', '.join(SUITES)}")
@@ -33,7 +34,8 @@ def run_eval(model_specs: list[str], out_dir: str | Path, run_dir: str | Path = 
     real = [ts for ts, src in zip(data.tagsets, data.sources) if src.startswith("real:")]
     synthetic = [ts for ts, src in zip(data.tagsets, data.sources) if not src.startswith("real:")]
     models: list[EvalModel] = resolve_models(model_specs, vocabulary_tagsets=real, common_tagsets=synthetic,
-                                             run_dir=run, seed=seed, progress=progress, matcher=matcher)
+                                             run_dir=run, seed=seed, progress=progress, matcher=matcher,
+                                             backend=backend)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     rng = random.Random(seed)
@@ -53,16 +55,7 @@ def run_eval(model_specs: list[str], out_dir: str | Path, run_dir: str | Path = 
     }
     built: dict[str, Evaluator] = {s: make[s]() for s in dict.fromkeys(suites)}
     evaluators = [built[s] for s in suites]
-    results: dict[str, dict] = {}
-    current: list = [None, None]
-    bar = tqdm([(m, ev) for m in models for ev in evaluators], desc="tagbert eval", disable=not progress,
-               unit="suite")
-    for model, evaluator in bar:
-        bar.set_postfix_str(f"{model.name}: {evaluator.name}")
-        if current[0] != model.name:   # one model's cache at a time (bag-of-tags vectors are wide)
-            current[:] = [model.name, CachedEmbed(model.embed)]
-        results.setdefault(model.name, {}).update(evaluator(current[1], model))
-    current.clear()
+    results = _run_suites(models, evaluators, progress)
     names = [m.name for m in models]
     retrieval = built.get("retrieval")
     metrics = {"run": str(run), "models": names, "suites": list(suites), "seed": seed,
@@ -75,3 +68,20 @@ def run_eval(model_specs: list[str], out_dir: str | Path, run_dir: str | Path = 
     write_text(out / "report.md", render_report(metrics))
     metrics["report"] = str(out / "report.md")
     return metrics
+
+
+def _run_suites(models: list[EvalModel], evaluators: list[Evaluator], progress: bool) -> dict[str, dict]:
+    """Every model's results on every evaluator, ``{model name: {result key: ...}}``."""
+    from tqdm.auto import tqdm
+
+    results: dict[str, dict] = {}
+    current: list = [None, None]
+    bar = tqdm([(m, ev) for m in models for ev in evaluators], desc="tagbert eval", disable=not progress,
+               unit="suite")
+    for model, evaluator in bar:
+        bar.set_postfix_str(f"{model.name}: {evaluator.name}")
+        if current[0] != model.name:   # one model's cache at a time (bag-of-tags vectors are wide)
+            current[:] = [model.name, CachedEmbed(model.embed)]
+        results.setdefault(model.name, {}).update(evaluator(current[1], model))
+    current.clear()
+    return results
