@@ -110,3 +110,18 @@ def test_probes_side_by_side(capsys, untrained_model):
     assert rc == 0 and "tagbert-base" in lines[1]
     row = next(line for line in lines if "lanes=2 vs lanes=3" in line)
     assert len([x for x in row.split() if x.startswith(("+", "-")) and x[1:2].isdigit()]) == 2
+
+
+def test_help_imports_nothing_heavy():
+    """``tagbert --help`` builds the parser from every command module and imports no library."""
+    import subprocess
+    import sys
+
+    code = ("import contextlib, io, json, sys\nfrom tagbert.cli import main\n"
+            "with contextlib.redirect_stdout(io.StringIO()) as out:\n"
+            "    try:\n        main(['--help'])\n    except SystemExit as e:\n        rc = e.code\n"
+            "heavy = ('numpy', 'torch', 'transformers', 'pyarrow', 'onnxruntime', 'tokenizers', 'yaml', 'duckdb')\n"
+            "print(json.dumps([rc, 'embed' in out.getvalue(), sorted(m for m in heavy if m in sys.modules)]))")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads(proc.stdout.strip().splitlines()[-1]) == [0, True, []]

@@ -299,3 +299,49 @@ def test_class_separation_sees_a_collapse_and_a_spread():
         assert apart[key]["mean_cos"] == pytest.approx(0.0) and apart[key]["share_above_0.95"] == 0.0
         a, b, cos = apart[key]["most_confused"][0]
         assert a != b and a in values[key] and cos == pytest.approx(0.0)
+
+
+# -- the backends --------------------------------------------------------------------------------
+def _numbers(obj, path=""):
+    """(path, value) of every number in a JSON value."""
+    if isinstance(obj, dict):
+        for key, value in obj.items():
+            yield from _numbers(value, f"{path}/{key}")
+    elif isinstance(obj, list):
+        for i, value in enumerate(obj):
+            yield from _numbers(value, f"{path}/{i}")
+    elif isinstance(obj, (int, float)) and not isinstance(obj, bool):
+        yield path, float(obj)
+
+
+EVAL_SMALL = ["--max-bases", "20", "--suites", "sensitivity,retrieval,neighbors", "-q"]
+
+
+def test_eval_onnx_figures_equal_the_torch_backends(tiny_run, tmp_path):
+    """``tagbert eval`` runs tagbert-base on ONNX Runtime by default; every figure equals the
+    torch backend's to 1e-4 on the bundled data."""
+    figures = {}
+    for backend in ("onnx", "torch"):
+        out = tmp_path / backend
+        assert main(["eval", "tagbert-base", "-o", str(out), "--run", str(tiny_run), "--backend", backend,
+                     *EVAL_SMALL]) == 0
+        figures[backend] = dict(_numbers(json.loads((out / "metrics.json").read_text())["results"]))
+    assert figures["onnx"].keys() == figures["torch"].keys() and len(figures["onnx"]) > 50
+    worst = max(figures["onnx"], key=lambda k: abs(figures["onnx"][k] - figures["torch"][k]))
+    assert abs(figures["onnx"][worst] - figures["torch"][worst]) <= 1e-4, worst
+
+
+def test_eval_on_onnx_imports_no_torch(tiny_run, tmp_path):
+    """The default backend evaluates tagbert-base (and a bag of tags) without importing torch.
+    (The minilm and random-tagbert baselines, and --backend torch, need it.)"""
+    import subprocess
+    import sys
+
+    argv = ["eval", "tagbert-base", "bag-of-tags", "-o", str(tmp_path / "ev"), "--run", str(tiny_run), *EVAL_SMALL]
+    code = ("import json, sys; from tagbert.cli import main\n"
+            f"rc = main({argv!r})\n"
+            "print(json.dumps([rc, sorted(m for m in ('torch', 'transformers', 'sentence_transformers') "
+            "if m in sys.modules)]))")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads(proc.stdout.strip().splitlines()[-1]) == [0, []]

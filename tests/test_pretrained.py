@@ -90,3 +90,41 @@ def test_tagbert_base_separates_meaningful_from_irrelevant_edits():
                "highway=primary;lanes=2", "highway=residential;lanes=2;tiger:cfcc=A41;tiger:reviewed=no"]).numpy()
     named, primary, tiger = (paired_cosine(v[:1], v[i:i + 1])[0] for i in (1, 2, 3))
     assert named > 0.95 and tiger > 0.9 and primary < 0.8
+
+
+# -- the resolver: one checked model per argument ------------------------------------------------
+def test_resolve_gives_one_checked_model(tmp_path, untrained_model, monkeypatch):
+    from tagbert.inference.resolve import resolve
+
+    monkeypatch.delenv("TAGBERT_MODEL", raising=False)
+    base = resolve("tagbert-base")
+    assert (base.kind, base.folder, base.suffix, base.text_format, base.onnx_exact) == (
+        "folder", pretrained_path(), None, "tagbert", True)
+    assert resolve(None).spec == str(pretrained_path())  # what an index records as its model
+    run = tmp_path / "run"
+    shutil.copytree(untrained_model, run / "model")
+    assert resolve(run).folder == run / "model"
+    theirs = resolve("tagbert-base@sdtagnet", baselines=True)
+    assert (theirs.base, theirs.folder, theirs.text_format) == ("tagbert-base", pretrained_path(), "sdtagnet")
+    bag = resolve("bag-of-tags", baselines=True)
+    assert (bag.kind, bag.folder, bag.text_format) == ("bag-of-tags", None, "tagbert")
+    with pytest.raises(InputError, match="model folder not found"):
+        resolve("bag-of-tags")  # embed, probes and export take folders only
+    with pytest.raises(InputError, match="unknown model 'nope'"):
+        resolve("nope", baselines=True)
+
+
+@pytest.mark.parametrize("backend", ["onnx", "torch"])
+def test_eval_checks_each_folder_once(backend, monkeypatch):
+    import tagbert.inference.pretrained as pretrained
+    import tagbert.inference.resolve as resolve_mod
+    from tagbert.inference.specs import resolve_models
+
+    checked = []
+    real = pretrained.check_folder
+    spy = lambda p: checked.append(p) or real(p)
+    monkeypatch.setattr(pretrained, "check_folder", spy)
+    monkeypatch.setattr(resolve_mod, "check_folder", spy)
+    models = resolve_models(["tagbert-base", "tagbert-base@sdtagnet"], backend=backend)
+    assert checked == [pretrained_path(), pretrained_path()]  # once per argument, not again to load
+    assert [m.name for m in models] == ["tagbert-base", "tagbert-base@sdtagnet"]
