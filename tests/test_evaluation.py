@@ -317,31 +317,27 @@ def _numbers(obj, path=""):
 EVAL_SMALL = ["--max-bases", "20", "--suites", "sensitivity,retrieval,neighbors", "-q"]
 
 
-def test_eval_onnx_figures_equal_the_torch_backends(tiny_run, tmp_path):
-    """``tagbert eval`` runs tagbert-base on ONNX Runtime by default; every figure equals the
+def test_eval_on_onnx_equals_torch_and_imports_no_torch(tiny_run, tmp_path):
+    """``tagbert eval`` runs tagbert-base on ONNX Runtime by default, without importing torch (the
+    minilm and random-tagbert baselines and --backend torch need it), and every figure equals the
     torch backend's to 1e-4 on the bundled data."""
-    figures = {}
-    for backend in ("onnx", "torch"):
-        out = tmp_path / backend
-        assert main(["eval", "tagbert-base", "-o", str(out), "--run", str(tiny_run), "--backend", backend,
-                     *EVAL_SMALL]) == 0
-        figures[backend] = dict(_numbers(json.loads((out / "metrics.json").read_text())["results"]))
-    assert figures["onnx"].keys() == figures["torch"].keys() and len(figures["onnx"]) > 50
-    worst = max(figures["onnx"], key=lambda k: abs(figures["onnx"][k] - figures["torch"][k]))
-    assert abs(figures["onnx"][worst] - figures["torch"][worst]) <= 1e-4, worst
-
-
-def test_eval_on_onnx_imports_no_torch(tiny_run, tmp_path):
-    """The default backend evaluates tagbert-base (and a bag of tags) without importing torch.
-    (The minilm and random-tagbert baselines, and --backend torch, need it.)"""
     import subprocess
     import sys
 
-    argv = ["eval", "tagbert-base", "bag-of-tags", "-o", str(tmp_path / "ev"), "--run", str(tiny_run), *EVAL_SMALL]
+    def argv(backend):
+        return ["eval", "tagbert-base", "-o", str(tmp_path / backend), "--run", str(tiny_run), *EVAL_SMALL,
+                *(["--backend", backend] if backend != "onnx" else [])]
+
     code = ("import json, sys; from tagbert.cli import main\n"
-            f"rc = main({argv!r})\n"
+            f"rc = main({argv('onnx')!r})\n"
             "print(json.dumps([rc, sorted(m for m in ('torch', 'transformers', 'sentence_transformers') "
             "if m in sys.modules)]))")
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr
     assert json.loads(proc.stdout.strip().splitlines()[-1]) == [0, []]
+    assert main(argv("torch")) == 0
+    figures = {b: dict(_numbers(json.loads((tmp_path / b / "metrics.json").read_text())["results"]))
+               for b in ("onnx", "torch")}
+    assert figures["onnx"].keys() == figures["torch"].keys() and len(figures["onnx"]) > 50
+    worst = max(figures["onnx"], key=lambda k: abs(figures["onnx"][k] - figures["torch"][k]))
+    assert abs(figures["onnx"][worst] - figures["torch"][worst]) <= 1e-4, worst
