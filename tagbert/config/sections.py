@@ -134,7 +134,7 @@ class PairsConfig(Checked):
     and their one-edit negatives stay as they are. 0.03 gives every class key about 3,600 rows of
     the release's 119k training groups, ``landuse`` (451 groups) as many as ``surface`` (41,161).
     A POI's class value otherwise meets another value of its key in 0.6 % of rows (cuisine,
-    thirteenth release candidate in docs/results.md). 0: off."""
+    thirteenth release candidate in docs/history.md). 0: off."""
     class_value_power: float = 1.0
     """The value a class negative changes to is drawn with weight count ** this (1: by frequency,
     as one-edit negatives; 0: uniformly among the values seen with the key), so that rare values

@@ -31,7 +31,7 @@ FOCUS_KEYS = frozenset({
 # the keys a class negative (``pairs.class_negatives``) edits: those that say what a feature is
 # (tagbert.relevance.class_keys), and the road class. highway is not a class key for the tokenizer
 # (its word-piece values already stay apart), but a class negative that could not edit it took the
-# place of a one-edit negative that would have: in the eleventh release candidate (docs/results.md),
+# place of a one-edit negative that would have: in the eleventh release candidate (docs/history.md),
 # whose class negatives edited class keys only, a road's edit fell on its surface and 16-20 % of
 # highway value pairs went above cosine 0.90 (the release: 6 %).
 CLASS_KEYS = frozenset(class_keys())

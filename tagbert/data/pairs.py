@@ -58,7 +58,7 @@ def _pairs_schema(cfg: PairsConfig):
 
 def _release_arrow_memory() -> None:
     """Hand the memory Arrow's allocator keeps after a pass back to the system (on the 0.73 M
-    corpus of benchmarks/bench_scale.py the process's RSS fell by 80 MB after the first pass and by
+    corpus of eval/bench_scale.py the process's RSS fell by 80 MB after the first pass and by
     170 MB after the sort, measured together with a ``gc.collect``)."""
     import pyarrow as pa
 

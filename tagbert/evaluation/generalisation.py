@@ -46,35 +46,51 @@ def build_generalisation(run_dir: str | Path, data, matcher: KeyMatcher, *, max_
                          seed: int = 0, extracts: list[str] | None = None) -> GeneralisationData:
     """The evaluation sets of a run (``data`` is the run's :class:`~tagbert.evaluation.run_data.RunData`)."""
     from ..config import load_config
-    from ..files.bundled import bundled_osm_files, expand_inputs
     from ..runs import RunFolder
 
     run = RunFolder.at(run_dir)
     cfg = load_config(run.prepare_config) if run.prepare_config.is_file() else None
-    rng = random.Random(f"{seed}:generalisation")
+    rng = random.Random(f"{seed}:generalisation")  # one stream, drawn in the order below
     out = GeneralisationData()
     by_source: dict[str, list[Tagset]] = {}
     for ts, src in zip(data.heldout, data.heldout_sources):
         by_source.setdefault(src, []).append(ts)
     for src in sorted(by_source):
         out.bases[f"in-domain {src}"] = _sample(by_source[src], max_bases, rng)
-
     if cfg is not None and cfg.data.heldout_presets > 0:
-        from ..synth.preset_sampler import PresetSampler
-        from ..synth.presets import heldout_presets, load_presets
+        out.bases["held-out presets"] = _heldout_preset_bases(cfg, matcher, max_bases, seed)
+    for name, fresh in _unseen_extract_bases(cfg, data, matcher, extracts):
+        out.bases[f"held-out extract {name}"] = _sample(fresh, max_bases, rng)
+    if cfg is not None and cfg.data.heldout_families:
+        bases = _sample([ts for src in sorted(by_source) for ts in by_source[src]], max_bases, rng)
+        out.heldout_families = list(cfg.data.heldout_families)
+        out.family_edits = _family_edits(bases, out.heldout_families, matcher, seed)
+    return out
 
-        presets = load_presets()
-        held = heldout_presets(presets, cfg.data.heldout_presets, cfg.data.seed)
-        sampler = PresetSampler([p for p in presets if p.id in held], seed=seed, matcher=matcher)
-        draw_rng = random.Random(f"{seed}:heldout-presets")
-        seen: dict[Tagset, None] = {}
-        for _ in range(max_bases * 3):
-            _, ts = sampler.sample(draw_rng)
-            if len(matcher.relevant_subset(ts)):
-                seen.setdefault(ts)
-            if len(seen) >= max_bases:
-                break
-        out.bases["held-out presets"] = list(seen)
+
+def _heldout_preset_bases(cfg, matcher: KeyMatcher, max_bases: int, seed: int) -> list[Tagset]:
+    """Up to ``max_bases`` unique tagsets drawn from the presets the run held out."""
+    from ..synth.preset_sampler import PresetSampler
+    from ..synth.presets import heldout_presets, load_presets
+
+    presets = load_presets()
+    held = heldout_presets(presets, cfg.data.heldout_presets, cfg.data.seed)
+    sampler = PresetSampler([p for p in presets if p.id in held], seed=seed, matcher=matcher)
+    draw_rng = random.Random(f"{seed}:heldout-presets")
+    seen: dict[Tagset, None] = {}
+    for _ in range(max_bases * 3):
+        _, ts = sampler.sample(draw_rng)
+        if len(matcher.relevant_subset(ts)):
+            seen.setdefault(ts)
+        if len(seen) >= max_bases:
+            break
+    return list(seen)
+
+
+def _unseen_extract_bases(cfg, data, matcher: KeyMatcher, extracts: list[str] | None):
+    """(file name, tagsets whose relevant subset training never saw) of each extract the run did
+    not train on: ``extracts`` when given, else the bundled ones its config does not name."""
+    from ..files.bundled import bundled_osm_files, expand_inputs
 
     # a run without its prepare config (hand-made) names no inputs: no extract is known to be unseen
     if extracts:
@@ -84,39 +100,41 @@ def build_generalisation(run_dir: str | Path, data, matcher: KeyMatcher, *, max_
         candidates = [p for p in bundled_osm_files() if p.resolve() not in used]
     else:
         candidates = []
-    if candidates:
-        from ..data.extract import extract_tagsets
-        from ..data.tagsets import iter_tagsets
+    if not candidates:
+        return
+    from ..data.extract import extract_tagsets
+    from ..data.tagsets import iter_tagsets
 
-        trained = {matcher.relevant_subset(ts).canonical for ts in data.tagsets}
-        for path in candidates:
-            fresh = [ts for ts, _ in iter_tagsets(extract_tagsets([path]))
-                     if len(matcher.relevant_subset(ts)) and matcher.relevant_subset(ts).canonical not in trained]
-            if fresh:
-                out.bases[f"held-out extract {path.name}"] = _sample(fresh, max_bases, rng)
+    trained = {matcher.relevant_subset(ts).canonical for ts in data.tagsets}
+    for path in candidates:
+        fresh = [ts for ts, _ in iter_tagsets(extract_tagsets([path]))
+                 if len(matcher.relevant_subset(ts)) and matcher.relevant_subset(ts).canonical not in trained]
+        if fresh:
+            yield path.name, fresh
 
-    if cfg is not None and cfg.data.heldout_families:
-        from ..synth.irrelevant import FAMILIES, IrrelevantTagGenerator
 
-        gen = IrrelevantTagGenerator(matcher)
-        held = list(cfg.data.heldout_families)
-        seen_fams = [f for f in FAMILIES if f not in held]
-        bases = [ts for src in sorted(by_source) for ts in by_source[src]]
-        bases = _sample(bases, max_bases, rng)
-        out.heldout_families = held
-        for label, fams in (("held-out families", held), ("seen families", seen_fams)):
-            base_texts, edited = [], []
-            for ts in bases:
-                text = serialize(ts)
-                r = random.Random(f"{seed}:{label}:{text}")
-                tags = dict(ts.pairs)
-                for k, v in gen.family_tags(r.choice(fams), r, ts):
-                    tags.setdefault(k, v)
-                new = Tagset(list(tags.items()))
-                if new != ts:
-                    base_texts.append(text)
-                    edited.append(serialize(new))
-            out.family_edits[label] = (base_texts, edited)
+def _family_edits(bases: list[Tagset], held: list[str], matcher: KeyMatcher,
+                  seed: int) -> dict[str, tuple[list[str], list[str]]]:
+    """(base texts, edited texts) per label: each base with one bundle of a held-out family, and
+    of a seen family, added (tags it already has are kept)."""
+    from ..synth.irrelevant import FAMILIES, IrrelevantTagGenerator
+
+    gen = IrrelevantTagGenerator(matcher)
+    seen_fams = [f for f in FAMILIES if f not in held]
+    out = {}
+    for label, fams in (("held-out families", held), ("seen families", seen_fams)):
+        base_texts, edited = [], []
+        for ts in bases:
+            text = serialize(ts)
+            r = random.Random(f"{seed}:{label}:{text}")
+            tags = dict(ts.pairs)
+            for k, v in gen.family_tags(r.choice(fams), r, ts):
+                tags.setdefault(k, v)
+            new = Tagset(list(tags.items()))
+            if new != ts:
+                base_texts.append(text)
+                edited.append(serialize(new))
+        out[label] = (base_texts, edited)
     return out
 
 

@@ -112,70 +112,83 @@ def build_poi_retrieval(run_dir: str | Path, matcher: KeyMatcher, *, seed: int =
         return out
     out.presets = [p.id for p in poi]
     held_families = list(load_config(RunFolder.at(run_dir).prepare_config).data.heldout_families)
-    gen = IrrelevantTagGenerator(matcher, exclude_families=held_families)
-    rng = random.Random(f"{seed}:poi_retrieval")
+    rng = random.Random(f"{seed}:poi_retrieval")  # one stream for the whole pool, in a fixed order
+    pool = _PoolBuilder(out, IrrelevantTagGenerator(matcher, exclude_families=held_families), rng)
     sampler = PresetSampler(poi, seed=seed, matcher=matcher)
-
-    def poi_key(rel: Tagset) -> str | None:
-        return next((k for k in POI_KEYS if k in rel), None)
-
-    # classes: every preset's bare tags, then drawn tagsets' relevant subsets, in a fixed order
-    bare = [matcher.relevant_subset(Tagset({k: v for k, v in p.tags.items() if v != "*"})) for p in poi]
-    seen_classes: set[tuple] = set()
-    texts: set[str] = set()
-    chains_by_key: dict[str, list[list[tuple[str, str]]]] = {}
-
-    def add_class(rel: Tagset) -> None:
-        key = poi_key(rel)
-        if key is None or rel.canonical in seen_classes:
-            return
-        seen_classes.add(rel.canonical)
-        base = dict(rel.pairs)
-        chains = []
-        for _ in range(rng.randint(1, 3)):
-            pool = chains_by_key.setdefault(key, [])
-            if pool and rng.random() < SHARED_CHAIN:
-                chains.append(pool[rng.randrange(len(pool))])
-            else:
-                chains.append(_chain(gen, rng, base)[1])
-                pool.append(chains[-1])
-        added = 0
-        for _ in range(rng.randint(2, 6)):
-            for _try in range(5):
-                identity = chains[rng.randrange(len(chains))]
-                n = _draw_count(rng)
-                m = min(n, rng.randint(1, len(identity))) if identity and rng.random() < 0.85 else 0
-                tags = dict(identity[:m])
-                for _more in range(4):
-                    if len(tags) >= n:
-                        break
-                    for k, v in gen.sample(rng, base):
-                        if len(tags) < n and k not in tags and k not in base:
-                            tags[k] = v
-                ts = Tagset(list(rel.pairs) + list(tags.items()))
-                text = serialize(ts, rng=rng)
-                if text not in texts:
-                    texts.add(text)
-                    out.docs.append(text)
-                    out.keys.append(rel.canonical)
-                    out.irrelevant.append(len(tags))
-                    added += 1
-                    break
-        out.classes += added > 0
-
-    for rel in bare:
-        add_class(rel)
+    # classes: every preset's bare tags, then drawn tagsets' relevant subsets
+    for p in poi:
+        pool.add_class(matcher.relevant_subset(Tagset({k: v for k, v in p.tags.items() if v != "*"})))
     for _ in range(50 * min_docs):
         if len(out.docs) >= min_docs:
             break
         _, ts = sampler.sample(rng)
-        add_class(matcher.relevant_subset(ts))
+        pool.add_class(matcher.relevant_subset(ts))
     counts: dict[tuple, int] = {}
     for k in out.keys:
         counts[k] = counts.get(k, 0) + 1
     candidates = [i for i, k in enumerate(out.keys) if counts[k] >= 2]
     out.queries = sorted(candidates if len(candidates) <= max_queries else rng.sample(candidates, max_queries))
     return out
+
+
+class _PoolBuilder:
+    """Adds a class (a relevant subset with a POI key) to the pool: 2-6 documents, each the class's
+    tags plus a draw of irrelevant tags, part of them from one of 1-3 identity chains (shared
+    with other classes of the same key at rate SHARED_CHAIN)."""
+
+    def __init__(self, out: PoiRetrievalSet, gen: IrrelevantTagGenerator, rng: random.Random):
+        self.out, self.gen, self.rng = out, gen, rng
+        self.seen_classes: set[tuple] = set()
+        self.texts: set[str] = set()
+        self.chains_by_key: dict[str, list[list[tuple[str, str]]]] = {}
+
+    def add_class(self, rel: Tagset) -> None:
+        key = next((k for k in POI_KEYS if k in rel), None)
+        if key is None or rel.canonical in self.seen_classes:
+            return
+        self.seen_classes.add(rel.canonical)
+        base = dict(rel.pairs)
+        chains = self._chains(key, base)
+        added = 0
+        for _ in range(self.rng.randint(2, 6)):
+            for _try in range(5):
+                if self._add_doc(rel, base, chains):
+                    added += 1
+                    break
+        self.out.classes += added > 0
+
+    def _chains(self, key: str, base: dict) -> list[list[tuple[str, str]]]:
+        rng, chains = self.rng, []
+        for _ in range(rng.randint(1, 3)):
+            pool = self.chains_by_key.setdefault(key, [])
+            if pool and rng.random() < SHARED_CHAIN:
+                chains.append(pool[rng.randrange(len(pool))])
+            else:
+                chains.append(_chain(self.gen, rng, base)[1])
+                pool.append(chains[-1])
+        return chains
+
+    def _add_doc(self, rel: Tagset, base: dict, chains) -> bool:
+        """One document drawn for the class; False (nothing added) when its text is already in the pool."""
+        rng = self.rng
+        identity = chains[rng.randrange(len(chains))]
+        n = _draw_count(rng)
+        m = min(n, rng.randint(1, len(identity))) if identity and rng.random() < 0.85 else 0
+        tags = dict(identity[:m])
+        for _more in range(4):
+            if len(tags) >= n:
+                break
+            for k, v in self.gen.sample(rng, base):
+                if len(tags) < n and k not in tags and k not in base:
+                    tags[k] = v
+        text = serialize(Tagset(list(rel.pairs) + list(tags.items())), rng=rng)
+        if text in self.texts:
+            return False
+        self.texts.add(text)
+        self.out.docs.append(text)
+        self.out.keys.append(rel.canonical)
+        self.out.irrelevant.append(len(tags))
+        return True
 
 
 def _bucket(n: int) -> str:

@@ -181,7 +181,7 @@ def build_trainer(cfg: RunConfig, run: RunFolder, *, world: int = 1, is_main: bo
                   progress: bool = False, callbacks=(), state=None):
     """The sentence-transformers trainer of a run, as ``pretrain`` runs it: initial model, pair
     datasets, group-masked loss, the held-out triplet evaluator, training arguments
-    (``benchmarks/bench_train_throughput.py`` times its steps). Returns (trainer, model, has_validation)."""
+    (``eval/bench_train_throughput.py`` times its steps). Returns (trainer, model, has_validation)."""
     from sentence_transformers import SentenceTransformerTrainer, SentenceTransformerTrainingArguments
 
     model = _initial_model(cfg, run, world, is_main, state)
