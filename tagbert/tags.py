@@ -211,7 +211,7 @@ def serialize(tags: TagsLike, *, sort: bool = False, rng: random.Random | None =
 def serialize_sdtagnet(tags: TagsLike) -> str:
     """The tagset as SDTagNet's HD-map pipeline writes an element's tags: ``key: value, `` per
     tag, in the given order, the last one included (``""`` for no tags). tagbert tokenizers read
-    it as the same tokens as :func:`serialize` (``tagbert.data.portable_tokenizer.SDTAGNET_STEPS``)."""
+    it as the same tokens as :func:`serialize` (``tagbert.data.sdtagnet_text.SDTAGNET_STEPS``)."""
     if isinstance(tags, str) and not tags:
         return ""
     return "".join(f"{k}: {v}, " for k, v in Tagset.coerce(tags).pairs)

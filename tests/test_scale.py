@@ -248,7 +248,7 @@ def test_tokenizer_unchanged_below_the_cap(tagsets, tmp_path, name):
     cfg = TokenizerConfig() if name == "default" else load_config("configs/base.yaml").tokenizer
     from tokenizers import Tokenizer
 
-    from tagbert.data.portable_tokenizer import SDTAGNET_STEPS, reads_sdtagnet_text
+    from tagbert.data.sdtagnet_text import SDTAGNET_STEPS, reads_sdtagnet_text
 
     report = train_tokenizer(tagsets, tmp_path / "tok", cfg, batch_rows=1000)
     # the golden digests predate the normaliser steps that read SDTagNet's text (issue #22): the

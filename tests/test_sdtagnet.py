@@ -12,7 +12,7 @@ from tokenizers import Tokenizer
 
 from tagbert.inference.pretrained import pretrained_path
 from tagbert.tags import parse, serialize, serialize_sdtagnet
-from tagbert.data.portable_tokenizer import SDTAGNET_STEPS, reads_sdtagnet_text
+from tagbert.data.sdtagnet_text import SDTAGNET_STEPS, reads_sdtagnet_text
 from tagbert.data.tokenizer import unique_tagsets_with_sources
 
 from ._sdtagnet import cosines, run_client, sdtagnet_python

@@ -25,9 +25,8 @@ Design choices (each serves "small meaningful edits move the embedding, names do
   tokens two runs on the bundled data differed in 40 to 50 tokens. Here ties go to the pair of
   older tokens in a fixed numbering (see :func:`train_wordpiece`), so the same tagsets and config
   give a byte-identical tokenizer folder in any process; the held-out [UNK] rate and tokens per
-  tagset equal the library's (0.018 %, 37.4 at 8,000 tokens on the bundled data). The vocabulary
-  is loaded into ``tokenizers.models.WordPiece``, whose greedy longest-match tokenisation is
-  deterministic. Training takes about a second on the bundled data (pure Python, incremental).
+  tagset equal the library's (0.018 %, 37.4 at 8,000 tokens on the bundled data). The greedy
+  longest-match ``tokenizers.models.WordPiece`` then tokenises; training takes about a second.
 """
 from __future__ import annotations
 
@@ -41,8 +40,9 @@ from ..files.atomic import atomic_path
 from ..runs import TOKENIZER_FILE, TOKENIZER_REPORT
 from ..splits import in_share
 from ..tags import serialize
-from .portable_tokenizer import SDTAGNET_STEPS, write_portable_tokenizer
+from .portable_tokenizer import write_portable_tokenizer
 from .pretokenize import build_pre_tokenizer, class_tag_tokens, respell_rare_class_tags
+from .sdtagnet_text import SDTAGNET_STEPS
 from .wordpiece import CONTINUING_PREFIX, train_wordpiece, word_counts
 
 SPECIAL_TOKENS = ["[PAD]", "[UNK]", "[CLS]", "[SEP]", "[MASK]"]

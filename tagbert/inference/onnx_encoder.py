@@ -115,13 +115,17 @@ def graph_for(folder: Path) -> Path:
 
 
 def load_tokenizer_json(folder: Path):
-    """The folder's ``tokenizer.json`` as a ``tokenizers.Tokenizer`` with no truncation or padding."""
+    """The folder's ``tokenizer.json`` as a ``tokenizers.Tokenizer`` with no truncation or padding
+    (a folder saved with the quadratic SDTagNet steps gets the linear ones, the same tokens)."""
     from tokenizers import Tokenizer
+
+    from ..data.sdtagnet_text import upgraded_tokenizer
 
     try:
         tok = Tokenizer.from_file(str(folder / "tokenizer.json"))
     except Exception as e:  # the library raises a bare Exception for unreadable files
         raise InputError(f"{folder}: cannot read tokenizer.json ({' '.join(str(e).split())[:200]})") from None
+    tok = upgraded_tokenizer(tok)
     tok.no_truncation()
     tok.no_padding()
     return tok

@@ -12,7 +12,7 @@ in that layout. Weights are never touched.
 
 It also asks the tokenizer for ``token_type_ids`` (SDTagNet's data loader reads the key), and
 gives the folder's ``tokenizer.json`` the step that reads SDTagNet's ``key: value, `` text as
-``key=value;...`` (:func:`tagbert.data.portable_tokenizer.with_sdtagnet_text`).
+``key=value;...`` (:func:`tagbert.data.sdtagnet_text.with_sdtagnet_text`).
 """
 from __future__ import annotations
 
