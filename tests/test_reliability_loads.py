@@ -303,6 +303,9 @@ CONFIG_CASES = {
     "heads-0": {"num_attention_heads": 0},
     "heads-7": {"num_attention_heads": 7},
     "intermediate-0": {"intermediate_size": 0},
+    "hidden-288": {"hidden_size": 288},  # in bounds, but not the weights' 144
+    "layers-2": {"num_hidden_layers": 2},  # the weights hold one: the other would be random
+    "vocab-2000": {"vocab_size": 2000},
 }
 
 
