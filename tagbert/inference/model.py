@@ -84,6 +84,6 @@ def load_model(path: str | Path | ModelRef, device: str | None = None):
     try:
         return SentenceTransformer(str(p), device=device or "cpu", trust_remote_code=False,
                                    local_files_only=True, model_kwargs={"use_safetensors": True})
-    except (OSError, ValueError, KeyError, ImportError, SafetensorError) as e:
+    except (OSError, ValueError, KeyError, ImportError, SafetensorError, RuntimeError) as e:  # RuntimeError: shapes
         first = next((line.strip() for line in str(e).splitlines() if line.strip()), type(e).__name__)
         raise InputError(f"{p}: cannot load the model ({first})") from None

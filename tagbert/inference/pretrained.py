@@ -15,13 +15,13 @@ complete model folder.
 """
 from __future__ import annotations
 
-import json
 import os
 from importlib import resources
 from pathlib import Path
 
 from ..files.rules import check_input_file
 from ..errors import InputError
+from .model_files import check_config, check_files, read_json
 
 DEFAULT = "tagbert-base"
 SHIPPED = ("tagbert-base",)
@@ -75,14 +75,6 @@ CODE_KEYS = ("auto_map", "custom_pipelines")
 _NEVER_CODE = "tagbert never runs code from a model folder"
 
 
-def read_json(path: Path):
-    """A JSON file's value, or a one-line InputError naming the file."""
-    try:
-        return json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, ValueError) as e:
-        raise InputError(f"{path}: not a readable JSON file ({' '.join(str(e).split())})") from None
-
-
 def _find_key(obj, keys: tuple[str, ...], truthy_only: bool = False) -> str | None:
     """The first of ``keys`` anywhere in a JSON value (nested dicts and lists included)."""
     if isinstance(obj, dict):
@@ -107,6 +99,13 @@ def _module_dirs(p: Path) -> list[tuple[str, Path]]:
     ``trust_remote_code`` is off, before importing anything.)"""
     modules_json = p / "modules.json"
     if not modules_json.is_file():
+        # a sentence-transformers folder that lost its modules.json: the library would run it with
+        # mean pooling, and which modules followed (Dense, Normalize) is not written anywhere else
+        orphans = sorted(d.name for d in p.glob("[0-9]*_*") if d.is_dir())
+        if orphans:
+            raise InputError(f"{p}: no modules.json, but module folders ({', '.join(orphans)}); restore "
+                             f"modules.json (without it the modules would be guessed), or remove them "
+                             f"to load the folder as a plain Hugging Face model")
         return [("transformer", p)]
     entries = read_json(modules_json)
     if not isinstance(entries, list) or not all(isinstance(e, dict) for e in entries):
@@ -121,6 +120,11 @@ def _module_dirs(p: Path) -> list[tuple[str, Path]]:
             (p / sub).resolve().relative_to(root)
         except ValueError:  # also a NUL byte in the path
             raise InputError(f"{p}: modules.json module path {sub!r} leads outside the model folder") from None
+        if kind.rsplit(".", 1)[-1] in CONFIGURED_MODULES and not os.path.lexists(p / sub / "config.json"):
+            # the library's error is a TypeError about a missing argument (what is there, the file checks see)
+            missing = p / sub if not (p / sub).is_dir() else p / sub / "config.json"
+            raise InputError(f"{p}: modules.json names the {kind.rsplit('.', 1)[-1]} module {sub!r}, "
+                             f"but {missing} is missing")
         out.append((kind, p / sub))
     return out
 
@@ -143,6 +147,8 @@ def _refuse_code(p: Path, modules: list[tuple[str, Path]]) -> None:
                                  f"({key}); {_NEVER_CODE}")
 
 
+# Module types whose folder holds the config.json they are built from.
+CONFIGURED_MODULES = ("Transformer", "Pooling", "Dense")
 # Files that hold a tokenizer's vocabulary (fast tokenizer, WordPiece, BPE, SentencePiece).
 TOKENIZER_FILES = ("tokenizer.json", "vocab.txt", "vocab.json", "tokenizer.model", "spiece.model",
                    "sentencepiece.bpe.model")
@@ -172,9 +178,13 @@ def check_folder(p: Path) -> Path:
         next(p.iterdir(), None)
     except PermissionError:
         raise InputError(f"{p}: permission denied (the model folder cannot be read)") from None
+    check_files(p)  # before anything reads modules.json or a config
     modules = _module_dirs(p)
+    folders = list(dict.fromkeys([p] + [f for _, f in modules if f.is_dir()] + [p / "onnx"]))
+    for folder in folders[1:]:
+        check_files(folder)
+    folders.pop()
     _refuse_code(p, modules)
-    folders = list(dict.fromkeys([p] + [f for _, f in modules if f.is_dir()]))
     has_weights = False
     for folder in folders:
         safe = list(folder.glob("*.safetensors"))
@@ -194,4 +204,7 @@ def check_folder(p: Path) -> Path:
         if kind.rsplit(".", 1)[-1] in ("transformer", "Transformer") and not any(
                 (folder / f).is_file() for f in TOKENIZER_FILES):
             raise InputError(f"{p}: no tokenizer (tokenizer.json or vocab.txt) in this folder")
+    for kind, folder in modules:
+        if kind.rsplit(".", 1)[-1] in ("transformer", "Transformer"):
+            check_config(p, folder)
     return p

@@ -20,6 +20,7 @@ from functools import cached_property
 from pathlib import Path
 
 from ..errors import InputError
+from .model_files import read_json
 from .pretrained import SHIPPED, check_folder, resolve_model
 
 BASELINES = ("minilm", "bag-of-tags", "bag-of-relevant-tags", "random-tagbert")
@@ -58,12 +59,12 @@ class ModelRef:
 def has_cls_pooling(folder: Path) -> bool:
     """Whether the folder is a Transformer + [CLS] pooling sentence-transformers folder."""
     try:
-        modules = json.loads((folder / "modules.json").read_text(encoding="utf-8"))
+        modules = read_json(folder / "modules.json")
         pooling = next(m for m in modules if m["type"].rsplit(".", 1)[-1] == "Pooling")
-        cfg = json.loads((folder / pooling["path"] / "config.json").read_text(encoding="utf-8"))
-    except (OSError, ValueError, KeyError, StopIteration, TypeError):
+        cfg = read_json(folder / pooling["path"] / "config.json")
+    except (InputError, KeyError, StopIteration, TypeError, AttributeError):
         return False
-    if len(modules) != 2:
+    if len(modules) != 2 or not isinstance(cfg, dict):
         return False
     return cfg.get("pooling_mode") == "cls" or cfg.get("pooling_mode_cls_token") is True
 
@@ -81,8 +82,8 @@ def folder_text_format(folder: Path) -> str:
     from ..data.pretokenize import PRE_TOKEN_PATTERN
 
     try:
-        tok = json.loads((folder / "tokenizer.json").read_text(encoding="utf-8"))
-    except (OSError, ValueError):
+        tok = read_json(folder / "tokenizer.json")
+    except InputError:
         return "sdtagnet"
     ours = json.dumps(PRE_TOKEN_PATTERN)[1:-1]  # as it stands inside the JSON text
     return "tagbert" if ours in json.dumps(tok.get("pre_tokenizer")) else "sdtagnet"
