@@ -11,10 +11,12 @@ built once per set of weights, checked against PyTorch, and kept:
 * in the folder's ``onnx/`` when it ships one (tagbert-base does), or else
 * in the cache, ``$TAGBERT_CACHE/onnx/<digest>/`` (``~/.cache/tagbert`` by default).
 
-Either way ``tagbert_onnx.json`` beside the graph records the sha256 of the weights and model
-config it was built from (:func:`weights_digest`), and a graph whose digest differs from the
-folder's is never used, so an edited or retrained folder gets a new graph. Building needs torch;
-using a built graph does not.
+Either way ``tagbert_onnx.json`` beside the graph records what it was built from (the model
+config, the weights and the tokenizer's vocabulary) and the graph's own digest
+(:mod:`tagbert.inference.graph_record`). Every load checks both: a graph of other weights, or one
+cut off, emptied or replaced, never runs. In the cache it is rebuilt, with a note; a model
+folder's own graph is refused in one line instead, because tagbert never rewrites a model folder
+and other programs run that graph as it is. Building needs torch; using a built graph does not.
 
 Only folders with [CLS] pooling (every folder tagbert writes) have an ONNX graph; any other folder
 (a plain Hugging Face BERT, mean pooling) is embedded with sentence-transformers
@@ -24,16 +26,17 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 import sys
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import InputError
+from .graph_record import RECORD as META, graph_sources, record_problem, write_record
 
 GRAPH_DIR = "onnx"
 GRAPH = "model.onnx"
-META = "tagbert_onnx.json"
 # the largest |ONNX - PyTorch| a graph may show on the check tagsets (float32 kernels differ ~1e-6)
 MAX_ABS_DIFF = 1e-4
 
@@ -41,25 +44,21 @@ MAX_ABS_DIFF = 1e-4
 def max_seq_length(folder: Path) -> int:
     """The folder's maximum tokens per tagset: ``sentence_bert_config.json`` (tagbert's folders),
     else the tokenizer's ``model_max_length`` (sentence-transformers 6 layout)."""
-    for name, key in (("sentence_bert_config.json", "max_seq_length"), ("tokenizer_config.json", "model_max_length")):
-        try:
-            value = json.loads((folder / name).read_text(encoding="utf-8")).get(key)
-        except (OSError, ValueError):
-            continue
-        if isinstance(value, int) and 0 < value < 1_000_000:
-            return value
-    raise InputError(f"{folder}: no maximum sequence length (sentence_bert_config.json or tokenizer_config.json)")
+    from .model_files import max_length
+
+    value = max_length(folder)
+    if value is None:
+        raise InputError(f"{folder}: no maximum sequence length (sentence_bert_config.json or tokenizer_config.json)")
+    return value
 
 
 def weights_digest(folder: Path) -> str:
-    """sha256 of what the graph is made of: the model config and the weights."""
-    h = hashlib.sha256()
-    for name in ("config.json", "model.safetensors"):
-        h.update(name.encode() + b"\0")
-        with open(folder / name, "rb") as f:
-            for block in iter(lambda: f.read(1 << 20), b""):
-                h.update(block)
-    return h.hexdigest()
+    """One sha256 of what the folder's graph is built from (:func:`graph_sources`): its name in the cache."""
+    return _key(graph_sources(folder))
+
+
+def _key(sources: dict[str, str]) -> str:
+    return hashlib.sha256(json.dumps(sources, sort_keys=True).encode()).hexdigest()
 
 
 def _cache_root() -> Path:
@@ -68,48 +67,61 @@ def _cache_root() -> Path:
     return cache_dir() / "onnx"
 
 
-def _graph_if_current(graph_dir: Path, digest: str) -> Path | None:
-    try:
-        meta = json.loads((graph_dir / META).read_text(encoding="utf-8"))
-    except (OSError, ValueError):
+def _own_graph(folder: Path, sources: dict[str, str]) -> Path | None:
+    """The graph the folder ships in ``onnx/`` (with its record), checked; None when it ships
+    none (a bare ``model.onnx`` there is someone else's). One that fails the checks is refused."""
+    own = folder / GRAPH_DIR
+    if not os.path.lexists(own / META):
         return None
-    graph = graph_dir / GRAPH
-    return graph if meta.get("weights_sha256") == digest and graph.is_file() else None
+    problem = record_problem(own, sources, GRAPH)
+    if problem is not None:
+        raise InputError(f"{own / GRAPH}: the model folder's ONNX graph {problem}; remove {own} to build "
+                         f"the graph in the cache, or use --backend torch")
+    return own / GRAPH
 
 
-def find_graph(folder: Path, digest: str | None = None) -> Path | None:
+def find_graph(folder: Path, sources: dict[str, str] | None = None) -> Path | None:
     """The current ONNX graph of a model folder (its own ``onnx/``, then the cache), or None."""
-    digest = digest or weights_digest(folder)
-    return _graph_if_current(folder / GRAPH_DIR, digest) or _graph_if_current(_cache_root() / digest[:32], digest)
+    sources = sources or graph_sources(folder)
+    own = _own_graph(folder, sources)
+    if own is not None:
+        return own
+    cached = _cache_root() / _key(sources)[:32]
+    return cached / GRAPH if record_problem(cached, sources, GRAPH) is None else None
 
 
-def build_graph(folder: Path, dest: Path, *, digest: str | None = None, overwrite: bool = False) -> Path:
+def build_graph(folder: Path, dest: Path, *, sources: dict[str, str] | None = None, overwrite: bool = False) -> Path:
     """Export the folder's graph into the folder ``dest`` (atomically; an existing ``dest`` only
-    when it is a graph folder or ``overwrite``), check it against PyTorch and record the weights'
-    digest; returns the graph's path."""
+    when it is a graph folder or ``overwrite``), check it against PyTorch and record what it was
+    built from and its own digest; returns the graph's path."""
     from .export import export_onnx
     from ..files.atomic import atomic_path
 
-    digest = digest or weights_digest(folder)
+    sources = sources or graph_sources(folder)
     with atomic_path(dest, is_dir=True, kind="onnx", overwrite=overwrite) as tmp:
         report = export_onnx(folder, tmp / GRAPH)
         if report["max_abs_diff"] > MAX_ABS_DIFF:
             raise InputError(f"{folder}: the ONNX graph differs from PyTorch by {report['max_abs_diff']:.2e} "
                              f"(more than {MAX_ABS_DIFF:g}); use --backend torch")
-        (tmp / META).write_text(json.dumps({"weights_sha256": digest, "max_abs_diff": report["max_abs_diff"]},
-                                           indent=2) + "\n", encoding="utf-8")
+        write_record(tmp, sources, [GRAPH], max_abs_diff=report["max_abs_diff"])
     return dest / GRAPH
 
 
 def graph_for(folder: Path) -> Path:
-    """The folder's current ONNX graph, built into the cache on first use."""
-    digest = weights_digest(folder)
-    found = find_graph(folder, digest)
-    if found is not None:
-        return found
-    dest = _cache_root() / digest[:32]
-    graph = build_graph(folder, dest, digest=digest, overwrite=True)  # the cache is ours
-    if sys.stderr.isatty():  # a person waited for it; scripts and pipes get their output alone
+    """The folder's current ONNX graph, built into the cache on first use; a cached graph that
+    fails its checks is rebuilt, with a note."""
+    sources = graph_sources(folder)
+    own = _own_graph(folder, sources)
+    if own is not None:
+        return own
+    dest = _cache_root() / _key(sources)[:32]
+    problem = record_problem(dest, sources, GRAPH) if os.path.lexists(dest) else "missing"
+    if problem is None:
+        return dest / GRAPH
+    if problem != "missing":
+        print(f"tagbert: note: rebuilding the cached ONNX graph {dest}, which {problem}", file=sys.stderr)
+    graph = build_graph(folder, dest, sources=sources, overwrite=True)  # the cache is ours
+    if problem == "missing" and sys.stderr.isatty():  # a person waited for it; scripts and pipes get their output alone
         print(f"[tagbert] built the ONNX graph of {folder} once; kept in {dest}", file=sys.stderr)
     return graph
 
@@ -148,7 +160,12 @@ class OnnxEncoder:
         if threads:
             opts.intra_op_num_threads = threads
         opts.log_severity_level = 3
-        self.session = ort.InferenceSession(str(self.graph), opts, providers=["CPUExecutionProvider"])
+        try:
+            self.session = ort.InferenceSession(str(self.graph), opts, providers=["CPUExecutionProvider"])
+        except Exception as e:  # onnxruntime's errors share no base class but Exception
+            first = next((line.strip() for line in str(e).splitlines() if line.strip()), type(e).__name__)
+            raise InputError(f"{self.graph}: ONNX Runtime cannot load this graph ({first[:200]}); "
+                             f"use --backend torch") from None
         self.dimension = int(self.session.get_outputs()[0].shape[-1])
 
     def _run(self, encodings) -> np.ndarray:
