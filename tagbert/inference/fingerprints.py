@@ -1,7 +1,8 @@
 """Fingerprints of what an index folder was built from (:mod:`tagbert.inference.index`): hashes of
 bytes, not names. A model's are every file of its folder that decides its output (weights,
 configs, tokenizer; not its card or logs); a corpus's are its file's (for ``bundled``, the
-bundled extracts'; for an index folder, its texts')."""
+bundled extracts'; for an index folder, its texts'). An index's own texts have a digest in order
+(:func:`texts_digest`), and its rows are checked against the model (:func:`rows_disagree`)."""
 from __future__ import annotations
 
 import hashlib
@@ -68,3 +69,35 @@ def corpus_fingerprint(corpus: str | os.PathLike | None) -> str:
         raise InputError(f"{p}: no such file (a corpus is a tagsets Parquet, an OSM file, 'bundled' "
                          f"or an index folder from 'tagbert index')")
     return "file:" + _hash_files([p], p.parent, names=False)
+
+
+RECHECK = 8  # texts embedded again before an index answers
+# |a stored unit vector - the same text embedded again|: ONNX Runtime and PyTorch differ by ~1e-5
+RECHECK_TOLERANCE = 1e-3
+
+
+def texts_digest(texts: list[str]) -> str:
+    """sha256 of an index's texts in their order (``meta.json``'s ``texts_sha256``)."""
+    h = hashlib.sha256()
+    for t in texts:
+        h.update(t.encode("utf-8", "surrogatepass") + b"\0")
+    return h.hexdigest()
+
+
+def rows_disagree(texts: list[str], embeddings, embed) -> str | None:
+    """Up to ``RECHECK`` texts, spread over the index, embedded again with ``embed``: what is wrong
+    when one does not give its stored row (texts reordered against ``embeddings.npy``, or vectors
+    of another model, which would answer at cosine 1.0 with wrong neighbours), else None."""
+    import numpy as np
+
+    from .embedding import unit
+
+    rows = np.unique(np.linspace(0, len(texts) - 1, min(len(texts), RECHECK)).astype(np.int64))
+    again = unit(embed([texts[r] for r in rows]))
+    stored = np.asarray(embeddings[rows], dtype=np.float32)
+    if np.abs(again - stored).max() <= RECHECK_TOLERANCE:
+        return None
+    cos = (again * stored).sum(1)
+    worst = int(np.argmin(cos))
+    return (f"texts.parquet row {int(rows[worst])} does not embed to its row of embeddings.npy (cosine "
+            f"{float(cos[worst]):.3f}: texts reordered, or vectors of another model)")

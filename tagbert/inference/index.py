@@ -9,9 +9,11 @@ Now a corpus is embedded once per model into an *index folder*:
 * ``meta.json``: the model and corpus it was built from, with their fingerprints.
 
 An index folder is also a corpus: ``--corpus`` takes one, and a different ``--model`` re-embeds
-its texts. Every load checks the folder (sizes, dtypes, a sample of the faiss vectors against
-``embeddings.npy``); an index folder whose recorded corpus (an absolute path) now has other bytes
-is refused rather than answering with the old corpus. Without ``-o``, index folders live in a cache (``$TAGBERT_CACHE``, else
+its texts. Every load checks the folder (sizes, dtypes, the texts' digest in ``meta.json``, a sample
+of the faiss vectors against ``embeddings.npy``), and before an index answers, a few of its texts
+are embedded again and must give their stored rows (reordered texts, or another model's vectors,
+would answer with wrong neighbours at cosine 1.0); an index folder whose recorded corpus (an
+absolute path) now has other bytes is refused rather than answering with the old corpus. Without ``-o``, index folders live in a cache (``$TAGBERT_CACHE``, else
 ``$XDG_CACHE_HOME/tagbert``, else ``~/.cache/tagbert``) under ``neighbors/<key>``, where the key
 hashes the model's and the corpus's fingerprints: a model or corpus that changed has another key,
 so a stale index is never reused (the fingerprints: :mod:`tagbert.inference.fingerprints`).
@@ -21,7 +23,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -30,7 +32,7 @@ from ..errors import InputError
 from ..files.bundled import OSM_SUFFIXES
 from ..files.cache import cache_dir
 from .embedding import unit
-from .fingerprints import corpus_fingerprint, is_index, model_fingerprint
+from .fingerprints import corpus_fingerprint, is_index, model_fingerprint, rows_disagree, texts_digest
 from .resolve import ModelRef, as_ref
 from ..tags import Tagset, parse, serialize
 
@@ -80,6 +82,7 @@ class NeighborIndex:
     embeddings: np.ndarray
     index: object
     meta: dict
+    embed: object = field(default=None, repr=False)  # the model's embed function, once it has checked the rows
 
     @classmethod
     def load(cls, folder: str | os.PathLike) -> "NeighborIndex":
@@ -111,6 +114,8 @@ class NeighborIndex:
         count, dim = meta.get("count"), meta.get("dim")
         if not (isinstance(count, int) and isinstance(dim, int) and count >= 0 and dim > 0):
             raise damaged("meta.json", f"count {count!r} and dim {dim!r} must be whole numbers")
+        if count == 0:  # faiss asserts on a search of nothing
+            raise DamagedIndex(f"{folder}: the index holds no tagsets; rebuild it with 'tagbert index CORPUS -o {folder}'")
         try:
             # ParquetFile, not read_table: no pyarrow.dataset (and pandas) import on every query
             col = pq.ParquetFile(folder / "texts.parquet").read(columns=["text"]).column("text")
@@ -132,8 +137,19 @@ class NeighborIndex:
         if index.ntotal != count or index.d != dim or len(texts) != count:
             raise DamagedIndex(f"{folder}: texts ({len(texts)}), embeddings ({emb.shape[0]}) and index "
                                f"({index.ntotal} x {index.d}) disagree with meta.json ({count} x {dim}); rebuild it")
+        if "texts_sha256" in meta and meta["texts_sha256"] != texts_digest(texts):
+            raise damaged("texts.parquet", "its rows are not those the index was built from (reordered or replaced)")
         _check_sample(folder, index, emb, damaged)
         return cls(folder, texts, emb, index, meta)
+
+    def check_rows(self, embed) -> None:
+        """A :class:`DamagedIndex` when texts embedded again with ``embed`` (the model it was built
+        with) do not give their stored rows (:func:`~tagbert.inference.fingerprints.rows_disagree`);
+        otherwise ``embed`` is kept for the queries."""
+        problem = rows_disagree(self.texts, self.embeddings, embed)
+        if problem is not None:
+            raise DamagedIndex(f"{self.folder}: {problem}; rebuild it with 'tagbert index CORPUS -o {self.folder}'")
+        self.embed = embed
 
     def search(self, query_embeddings: np.ndarray, k: int = 10) -> list[list[tuple[float, str]]]:
         """For each query row, the ``k`` nearest corpus texts by cosine, best first."""
@@ -189,13 +205,17 @@ def build_index(corpus: str | os.PathLike | None, model: ModelRef | str, out_dir
     index.add(emb)
     meta = {"format": FORMAT, "model": ref.spec, "model_fingerprint": model_fingerprint(ref),
             "corpus": _stored_corpus(corpus),
-            "corpus_fingerprint": corpus_fingerprint(corpus), "count": len(texts), "dim": int(emb.shape[1])}
+            "corpus_fingerprint": corpus_fingerprint(corpus), "count": len(texts), "dim": int(emb.shape[1]),
+            "texts_sha256": texts_digest(texts)}
     with atomic_path(out_dir, is_dir=True, kind="index", overwrite=overwrite) as tmp:
         pq.write_table(pa.table({"text": pa.array(texts, pa.string())}), tmp / "texts.parquet")
         np.save(tmp / "embeddings.npy", emb)
         faiss.write_index(index, str(tmp / "index.faiss"))
         (tmp / "meta.json").write_text(json.dumps(meta, indent=2) + "\n", encoding="utf-8")
-    return NeighborIndex.load(out_dir)
+    built = NeighborIndex.load(out_dir)
+    if not progress:  # the query is embedded without a progress bar
+        built.embed = embed
+    return built
 
 
 def _key(model_fp: str, corpus_fp: str) -> str:
@@ -216,9 +236,8 @@ def open_index(corpus: str | os.PathLike | None, model: ModelRef | str, *, progr
     Returns (index, built). An index folder given as the corpus is used as is when it was built
     with this model; otherwise its texts are re-embedded. An index folder whose recorded corpus
     has other bytes now is refused (its neighbors would be the old corpus's); a damaged one is
-    an error, and a damaged cache entry is rebuilt with a note."""
-    import sys
-
+    an error, and a damaged cache entry is rebuilt with a note. Before it answers, an index's rows
+    are checked against the model (:meth:`NeighborIndex.check_rows`)."""
     ref = as_ref(model, baselines=True)
     model_fp = model_fingerprint(ref)
     if corpus is not None and is_index(corpus):
@@ -228,17 +247,29 @@ def open_index(corpus: str | os.PathLike | None, model: ModelRef | str, *, progr
             raise InputError(f"{corpus}: built from {src}, which has changed since; rebuild it with "
                              f"'tagbert index {src} -o {corpus}' (or give --corpus {src})")
         if found.meta.get("model_fingerprint") == model_fp:
+            found.check_rows(_embed_fn(ref, found.texts, backend=backend))
             return found, False
     folder = cache_dir() / "neighbors" / _key(model_fp, corpus_fingerprint(corpus))
     if folder.exists():
         try:
             found = NeighborIndex.load(folder)
-            if found.meta.get("model_fingerprint") == model_fp:
-                return found, False
         except InputError as e:
-            reason = str(e).split("; rebuild it")[0]
-            print(f"tagbert: note: rebuilding the cached index {folder}, which is damaged ({reason})", file=sys.stderr)
+            found = None
+            _note_rebuild(folder, e)
+        if found is not None and found.meta.get("model_fingerprint") == model_fp:
+            try:
+                found.check_rows(_embed_fn(ref, found.texts, backend=backend))
+                return found, False
+            except DamagedIndex as e:
+                _note_rebuild(folder, e)
     return build_index(corpus, ref, folder, progress=progress, overwrite=True, backend=backend), True  # the cache is ours
+
+
+def _note_rebuild(folder: Path, e: InputError) -> None:
+    import sys
+
+    reason = str(e).split("; rebuild it")[0]
+    print(f"tagbert: note: rebuilding the cached index {folder}, which is damaged ({reason})", file=sys.stderr)
 
 
 def _changed_source(meta: dict) -> str | None:
@@ -265,5 +296,5 @@ def find_neighbors(tagset: str | Tagset, model: ModelRef | str, *, k: int = 10, 
     query = serialize(tagset if isinstance(tagset, Tagset) else parse_line(tagset, "tagset"))
     ref = as_ref(model, baselines=True)
     index, _ = open_index(corpus, ref, progress=progress, backend=backend)
-    embed = _embed_fn(ref, index.texts, backend=backend)
+    embed = index.embed or _embed_fn(ref, index.texts, backend=backend)
     return index.search(embed([query]), k)[0]
