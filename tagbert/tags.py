@@ -207,7 +207,6 @@ def serialize(tags: TagsLike, *, sort: bool = False, rng: random.Random | None =
     return ";".join(f"{_escape_key(k)}={_escape_value(v)}" for k, v in items)
 
 
-
 def serialize_sdtagnet(tags: TagsLike) -> str:
     """The tagset as SDTagNet's HD-map pipeline writes an element's tags: ``key: value, `` per
     tag, in the given order, the last one included (``""`` for no tags). tagbert tokenizers read
@@ -289,7 +288,8 @@ def parse_json(obj: Any) -> Tagset:
     """A JSON object of string tags (``{"highway": "primary"}``), or a JSON text of one."""
     if isinstance(obj, str):
         try:
-            obj = json.loads(obj)
+            obj = json.loads(obj, object_pairs_hook=lambda kv: dict(kv) if len({k for k, _ in kv}) == len(kv)
+                             else dict(Tagset(kv).pairs))  # a key twice: the error of a=1;a=2, not the last value
         except json.JSONDecodeError as e:
             raise TagParseError(f"malformed JSON: {e.msg} at line {e.lineno} column {e.colno}") from None
     if not isinstance(obj, dict):

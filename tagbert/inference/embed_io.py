@@ -35,6 +35,8 @@ def read_tagset_lines(path: str | Path) -> Iterator[Tagset]:
 
         p = check_input_file(path, "a file of tagsets")
         data, name = p.read_bytes(), str(p)
+    if data.startswith(b"\xef\xbb\xbf"):  # a UTF-8 byte order mark (Windows editors) is not part of the first key
+        data = data[3:]
     for lineno, raw in enumerate(data.split(b"\n"), 1):
         try:
             line = raw.decode("utf-8")
