@@ -21,6 +21,11 @@ class OutputError(TagbertError, OSError):
     too, so that callers that catch the operating system's error still do."""
 
 
+class UsageError(TagbertError, ValueError):
+    """A Python API call with an argument of the wrong kind or out of range (``tagbert.embed(None)``,
+    ``batch_size=0``); a ValueError too, which such calls raised before."""
+
+
 class ConfigError(TagbertError):
     """A run config has unknown keys, wrong types or impossible values."""
 

@@ -3,13 +3,14 @@
 embed`` reads and writes is :mod:`tagbert.inference.embed_io`."""
 from __future__ import annotations
 
+import numbers
 import warnings
 from collections.abc import Iterable
 from pathlib import Path
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, UsageError
 from ..tags import Tagset, serialize_each
 from .resolve import ModelRef, as_ref
 
@@ -36,6 +37,13 @@ def embedding_width(st_model) -> int:
 BACKENDS = ("onnx", "torch")
 NO_MODEL_AT = ("no model at {path}: use --model tagbert-base, train one with ./scripts/quickstart.sh, "
                "or pass --model PATH / set TAGBERT_MODEL")
+
+
+def check_batch_size(batch_size) -> int:
+    """A batch size is a whole number of at least 1 (below it, batches were empty: zero vectors)."""
+    if isinstance(batch_size, bool) or not isinstance(batch_size, numbers.Integral) or batch_size < 1:
+        raise UsageError(f"batch_size must be a whole number of at least 1, got {batch_size!r}")
+    return int(batch_size)
 
 
 class Embedder:
@@ -105,6 +113,7 @@ class Embedder:
 
     def embed_texts(self, texts: list[str], *, batch_size: int = 256, progress: bool = False,
                     warn_truncation: bool = True) -> np.ndarray:
+        check_batch_size(batch_size)
         if warn_truncation:
             for i, t in enumerate(texts):
                 n = self.dropped_tags(t)
