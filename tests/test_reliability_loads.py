@@ -123,7 +123,6 @@ def _damage_graph(path: Path, how: str, foreign: bytes) -> None:
 GRAPH_DAMAGE = ["foreign", "truncated", "empty", "garbage"]
 
 
-@pytest.mark.xfail(strict=True, reason="#34: the cache graph is used without a check (fixed below)")
 @pytest.mark.parametrize("how", GRAPH_DAMAGE)
 def test_damaged_cache_graph_is_rebuilt_once(how, two_models, built_cache, tmp_path, monkeypatch, capfd):
     """A cache graph that belongs to the other model (its record kept), or is cut off, empty or not
@@ -153,7 +152,6 @@ def base_copy(tmp_path) -> Path:
     return folder
 
 
-@pytest.mark.xfail(strict=True, reason="#34: the folder's graph is used without a check (fixed below)")
 @pytest.mark.parametrize("how", GRAPH_DAMAGE + ["foreign-record"])
 def test_damaged_folder_graph_is_refused(how, base_copy, built_cache, tmp_path, monkeypatch, capfd):
     """The graph a model folder ships is the folder's own, never rewritten by tagbert: a graph of
@@ -223,7 +221,6 @@ def _neighbors(capfd, *args) -> tuple[int, str, str]:
 QUERY = "highway=bus_stop;name=Rautatientori"
 
 
-@pytest.mark.xfail(strict=True, reason="#34: rows that no longer agree answer at cosine 1.0 (fixed below)")
 @pytest.mark.parametrize("damage", ["reversed", "two-swapped", "other-model"])
 def test_index_rows_that_disagree_are_refused(damage, indexes, tmp_path, capfd):
     """An index folder whose texts.parquet rows were reordered, or whose embeddings.npy and
@@ -239,7 +236,6 @@ def test_index_rows_that_disagree_are_refused(damage, indexes, tmp_path, capfd):
     _one_line_error(["neighbors", QUERY, "--corpus", folder], capfd, folder, "rebuild")
 
 
-@pytest.mark.xfail(strict=True, reason="#34: a cached index whose rows disagree is used (fixed below)")
 @pytest.mark.parametrize("damage", ["reversed", "two-swapped"])
 def test_cached_index_rows_that_disagree_are_rebuilt(damage, small, tmp_path, monkeypatch, capfd):
     monkeypatch.setenv("TAGBERT_CACHE", str(tmp_path / "cache"))
@@ -264,7 +260,6 @@ def test_index_answers_its_own_rows(indexes, capfd):
     assert got == text and float(cos) > 0.999
 
 
-@pytest.mark.xfail(strict=True, reason="#34: an empty index trips a faiss assertion (fixed below)")
 def test_empty_index_folder_is_one_line(indexes, tmp_path, capfd):
     import faiss
     import pyarrow as pa
@@ -309,7 +304,6 @@ CONFIG_CASES = {
 }
 
 
-@pytest.mark.xfail(strict=True, reason="#34: hostile config sizes are tracebacks (fixed below)")
 @pytest.mark.parametrize("case", list(CONFIG_CASES))
 def test_config_sizes_are_checked(case, untrained_model, tmp_path, monkeypatch, capfd):
     """Sizes that are not whole numbers in range, do not divide, or do not fit the weights are one
@@ -320,14 +314,12 @@ def test_config_sizes_are_checked(case, untrained_model, tmp_path, monkeypatch, 
     _one_line_error(["embed", "--model", folder, TEXTS[0]], capfd, folder / "config.json", key)
 
 
-@pytest.mark.xfail(strict=True, reason="#34: a config of a million layers runs for minutes (fixed below)")
 def test_a_million_layers_is_refused_at_once(untrained_model, tmp_path):
     folder = _model_copy(untrained_model, tmp_path / "m", num_hidden_layers=1_000_000)
     _cli_one_line_error(["embed", "--model", folder, TEXTS[0]], folder / "config.json", "num_hidden_layers",
                         timeout=60)
 
 
-@pytest.mark.xfail(strict=True, reason="#34: TagEncoder raises the library's error (fixed below)")
 def test_tag_encoder_refuses_a_hostile_config(untrained_model, tmp_path):
     folder = _model_copy(untrained_model, tmp_path / "m", num_attention_heads=0)
     with pytest.raises(tagbert.TagbertError, match="num_attention_heads"):
@@ -338,7 +330,6 @@ MODEL_FILES = ["config.json", "model.safetensors", "tokenizer.json", "modules.js
                "sentence_bert_config.json"]
 
 
-@pytest.mark.xfail(strict=True, reason="#34: a FIFO or /dev/zero as a model file blocks (fixed below)")
 @pytest.mark.parametrize("kind", ["fifo", "dev-zero"])
 @pytest.mark.parametrize("name", MODEL_FILES)
 def test_model_files_must_be_regular_files(name, kind, untrained_model, tmp_path):
@@ -351,7 +342,6 @@ def test_model_files_must_be_regular_files(name, kind, untrained_model, tmp_path
     _cli_one_line_error(["embed", "--model", folder, TEXTS[0]], folder / name, "not a regular file", timeout=60)
 
 
-@pytest.mark.xfail(strict=True, reason="#34: model files are read whole, however large (fixed below)")
 def test_model_json_files_have_a_size_cap(untrained_model, tmp_path):
     folder = _model_copy(untrained_model, tmp_path / "m")
     with open(folder / "sentence_bert_config.json", "r+b") as f:
@@ -360,7 +350,6 @@ def test_model_json_files_have_a_size_cap(untrained_model, tmp_path):
                         timeout=60)
 
 
-@pytest.mark.xfail(strict=True, reason="#34: tokenizer ids beyond the vocabulary are an IndexError (fixed below)")
 def test_tokenizer_ids_beyond_the_vocabulary(untrained_model, tmp_path, capfd):
     folder = _model_copy(untrained_model, tmp_path / "m")
     tok = json.loads((folder / "tokenizer.json").read_text())
@@ -370,14 +359,12 @@ def test_tokenizer_ids_beyond_the_vocabulary(untrained_model, tmp_path, capfd):
     _one_line_error(["embed", "--model", folder, "a=zzz"], capfd, folder, "tokenizer", str(vocab_size))
 
 
-@pytest.mark.xfail(strict=True, reason="#34: a missing module folder is a TypeError (fixed below)")
 def test_missing_pooling_folder(untrained_model, tmp_path, capfd):
     folder = _model_copy(untrained_model, tmp_path / "m")
     shutil.rmtree(folder / "1_Pooling")
     _one_line_error(["embed", "--model", folder, TEXTS[0]], capfd, folder, "1_Pooling")
 
 
-@pytest.mark.xfail(strict=True, reason="#34: without modules.json the folder runs with mean pooling (fixed below)")
 def test_pooling_config_without_modules_json_is_refused(untrained_model, tmp_path, capfd):
     """A folder with 1_Pooling/ but no modules.json is a sentence-transformers folder that lost the
     file naming its modules; mean pooling would be a silent wrong answer, so it is one line."""
@@ -387,7 +374,6 @@ def test_pooling_config_without_modules_json_is_refused(untrained_model, tmp_pat
 
 
 # -- input text -------------------------------------------------------------------------------------
-@pytest.mark.xfail(strict=True, reason="#34: a BOM becomes part of the first key (fixed below)")
 @pytest.mark.parametrize("line", ["highway=primary;lanes=2", '{"highway": "primary", "lanes": "2"}'])
 def test_a_bom_is_not_part_of_the_first_key(line, tmp_path, capfd):
     plain, bom = tmp_path / "plain.txt", tmp_path / "bom.txt"
@@ -401,7 +387,6 @@ def test_a_bom_is_not_part_of_the_first_key(line, tmp_path, capfd):
     assert outs[1] == outs[0] and "\ufeff" not in outs[1]
 
 
-@pytest.mark.xfail(strict=True, reason="#34: duplicate JSON keys keep the last value (fixed below)")
 def test_duplicate_json_keys_are_the_tag_string_error(tmp_path, capfd):
     want = _one_line_error(["embed", "a=1;a=2"], capfd, "'a' given twice")
     got = _one_line_error(["embed", '{"a": "1", "a": "2"}'], capfd, "'a' given twice")
@@ -418,16 +403,15 @@ def test_repeated_json_key_with_the_same_value_is_one_tag(capfd):
 
 
 # -- the Python API ---------------------------------------------------------------------------------
-_NOT_YET = pytest.mark.xfail(strict=True, reason="#34: TypeError/ValueError or zero vectors (fixed below)")
 API_MISUSE = [
-    pytest.param((None,), {}, id="none", marks=_NOT_YET),
-    pytest.param(([None],), {}, id="a-none-tagset", marks=_NOT_YET),
-    pytest.param(([42],), {}, id="a-number-tagset", marks=_NOT_YET),
-    pytest.param(("highway=primary",), {}, id="a-bare-string", marks=_NOT_YET),
-    pytest.param((TEXTS,), {"batch_size": 0}, id="batch-size-0", marks=_NOT_YET),
-    pytest.param((TEXTS,), {"batch_size": -1}, id="batch-size--1", marks=_NOT_YET),
-    pytest.param((TEXTS,), {"batch_size": 2.5}, id="batch-size-float", marks=_NOT_YET),
-    pytest.param((TEXTS,), {"batch_size": "8"}, id="batch-size-str", marks=_NOT_YET),
+    pytest.param((None,), {}, id="none"),
+    pytest.param(([None],), {}, id="a-none-tagset"),
+    pytest.param(([42],), {}, id="a-number-tagset"),
+    pytest.param(("highway=primary",), {}, id="a-bare-string"),
+    pytest.param((TEXTS,), {"batch_size": 0}, id="batch-size-0"),
+    pytest.param((TEXTS,), {"batch_size": -1}, id="batch-size--1"),
+    pytest.param((TEXTS,), {"batch_size": 2.5}, id="batch-size-float"),
+    pytest.param((TEXTS,), {"batch_size": "8"}, id="batch-size-str"),
     pytest.param((TEXTS,), {"backend": "jax"}, id="backend"),
 ]
 
