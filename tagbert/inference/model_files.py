@@ -105,8 +105,8 @@ def check_files(folder: Path) -> None:
         path = Path(entry.path)
         try:
             st = os.stat(path)  # through symbolic links: their target is what is read
-        except FileNotFoundError:
-            raise InputError(f"{path}: a symbolic link to nothing ({os.readlink(path)})") from None
+        except FileNotFoundError:  # a link to nothing (or an entry removed since the listing)
+            raise InputError(f"{path}: no such file (a symbolic link to nothing?)") from None
         except OSError as e:
             raise InputError(f"{path}: cannot read it ({e.strerror or e})") from None
         if not stat.S_ISDIR(st.st_mode):
