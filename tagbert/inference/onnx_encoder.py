@@ -143,11 +143,54 @@ def load_tokenizer_json(folder: Path):
     return tok
 
 
+# a batch holds at most this many padded tokens: its activations stay in cache, so a larger
+# --batch-size never runs slower than a small one (eval/bench_embed.py measures it)
+TOKEN_BUDGET = 4096
+# tagsets tokenized at once; the next chunk is tokenized while this one runs
+CHUNK = 4096
+
+
+def session_options(threads: int | None = None):
+    """ONNX Runtime's options for bulk embedding: every optimisation, one intra-op thread per core
+    (``threads`` to choose), no spinning between runs (other processes share these cores)."""
+    import onnxruntime as ort
+
+    opts = ort.SessionOptions()
+    opts.graph_optimization_level = ort.GraphOptimizationLevel.ORT_ENABLE_ALL
+    if threads:
+        opts.intra_op_num_threads = threads
+    opts.add_session_config_entry("session.intra_op.allow_spinning", "0")
+    opts.log_severity_level = 3
+    return opts
+
+
+def length_batches(lengths: np.ndarray, batch_size: int, token_budget: int) -> list[np.ndarray]:
+    """Row indices sorted by length, cut into batches of at most ``batch_size`` rows and (beyond
+    one row) at most ``token_budget`` padded tokens; within a batch lengths differ little."""
+    order = np.argsort(lengths, kind="stable")
+    widths = lengths[order]
+    batches, start = [], 0
+    while start < len(order):
+        stop = min(start + batch_size, len(order))
+        # rows r = 1, 2, ... padded to the r-th row's width: r * width only grows, so count the fits
+        fits = np.arange(1, stop - start + 1) * widths[start:stop] <= token_budget
+        end = start + max(1, int(fits.sum()))
+        batches.append(order[start:end])
+        start = end
+    return batches
+
+
 class OnnxEncoder:
     """``encode(texts) -> (n, dim) float32``: the same vectors as
-    ``SentenceTransformer(folder).encode(texts)`` (tests/test_embed.py checks cosine >= 0.9999)."""
+    ``SentenceTransformer(folder).encode(texts)`` (tests/test_embed.py checks cosine >= 0.9999).
 
-    def __init__(self, folder: str | Path, *, threads: int | None = None):
+    ``graph`` is the folder's exported graph (checked against PyTorch, digest-checked); the
+    session runs ``session_graph``, the fused graph of :mod:`tagbert.inference.onnx_optimize`
+    built from the same weights and checked against ``graph``, or ``graph`` itself where the
+    model cannot be fused (``fused=False`` asks for it)."""
+
+    def __init__(self, folder: str | Path, *, threads: int | None = None, fused: bool = True,
+                 token_budget: int = TOKEN_BUDGET):
         import onnxruntime as ort
 
         self.folder = Path(folder)
@@ -155,16 +198,21 @@ class OnnxEncoder:
         self.tokenizer = load_tokenizer_json(self.folder)
         self.tokenizer.enable_truncation(self.max_length)
         self.pad_id = self.tokenizer.token_to_id("[PAD]") or 0
+        self.token_budget = token_budget
+        self.chunk = CHUNK
         self.graph = graph_for(self.folder)
-        opts = ort.SessionOptions()
-        if threads:
-            opts.intra_op_num_threads = threads
-        opts.log_severity_level = 3
+        self.session_graph = self.graph
+        if fused:
+            from .onnx_optimize import fused_graph_for
+
+            self.session_graph = fused_graph_for(self.folder, self.graph, self.tokenizer,
+                                                 _cache_root().with_name("onnx-fused")) or self.graph
         try:
-            self.session = ort.InferenceSession(str(self.graph), opts, providers=["CPUExecutionProvider"])
+            self.session = ort.InferenceSession(str(self.session_graph), session_options(threads),
+                                                providers=["CPUExecutionProvider"])
         except Exception as e:  # onnxruntime's errors share no base class but Exception
             first = next((line.strip() for line in str(e).splitlines() if line.strip()), type(e).__name__)
-            raise InputError(f"{self.graph}: ONNX Runtime cannot load this graph ({first[:200]}); "
+            raise InputError(f"{self.session_graph}: ONNX Runtime cannot load this graph ({first[:200]}); "
                              f"use --backend torch") from None
         self.dimension = int(self.session.get_outputs()[0].shape[-1])
 
@@ -177,19 +225,39 @@ class OnnxEncoder:
             mask[row, :len(e.ids)] = 1
         return self.session.run(["embedding"], {"input_ids": ids, "attention_mask": mask})[0]
 
+    def encode_chunks(self, texts: list[str], *, batch_size: int = 256, chunk: int | None = None):
+        """``(start, vectors)`` for consecutive chunks of ``texts``, in order: a writer can stream
+        them. The next chunk is tokenized on a thread (the tokenizer releases the GIL) while the
+        current one runs."""
+        from concurrent.futures import ThreadPoolExecutor
+
+        chunk = chunk or self.chunk
+        starts = range(0, len(texts), chunk)
+        with ThreadPoolExecutor(1) as pool:
+            pending = pool.submit(self.tokenizer.encode_batch, list(texts[:chunk]))
+            for s in starts:
+                encodings = pending.result()
+                if s + chunk < len(texts):
+                    pending = pool.submit(self.tokenizer.encode_batch, list(texts[s + chunk:s + 2 * chunk]))
+                lengths = np.fromiter((len(e.ids) for e in encodings), dtype=np.int64, count=len(encodings))
+                vectors = np.empty((len(encodings), self.dimension), dtype=np.float32)
+                for rows in length_batches(lengths, batch_size, self.token_budget):
+                    vectors[rows] = self._run([encodings[i] for i in rows])
+                yield s, vectors
+
     def encode(self, texts: list[str], *, batch_size: int = 256, progress: bool = False) -> np.ndarray:
         out = np.zeros((len(texts), self.dimension), dtype=np.float32)
-        if not texts:
+        if not len(texts):
             return out
-        encodings = self.tokenizer.encode_batch(list(texts))
-        order = sorted(range(len(texts)), key=lambda i: len(encodings[i].ids))  # little padding per batch
-        starts = range(0, len(order), batch_size)
+        bar = None
         if progress:
             from tqdm.auto import tqdm
 
-            starts = tqdm(starts, desc="embedding", unit="batch")
-        for s in starts:
-            rows = order[s:s + batch_size]
-            out[rows] = self._run([encodings[i] for i in rows])
+            bar = tqdm(total=len(texts), desc="embedding", unit="tagset")
+        for s, vectors in self.encode_chunks(texts, batch_size=batch_size):
+            out[s:s + len(vectors)] = vectors
+            if bar is not None:
+                bar.update(len(vectors))
+        if bar is not None:
+            bar.close()
         return out
-
