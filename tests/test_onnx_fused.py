@@ -70,8 +70,8 @@ def test_vectors_do_not_depend_on_batches_order_or_chunks(fused_base, bundled_te
     alone = np.concatenate([fused_base.encode([t], batch_size=1) for t in texts[::20]])
     np.testing.assert_allclose(alone, ref[::20], atol=1e-5)
     chunks = list(fused_base.encode_chunks(texts, chunk=97))
-    assert [s for s, _ in chunks] == list(range(0, len(texts), 97))
-    np.testing.assert_allclose(np.concatenate([v for _, v in chunks]), ref, atol=1e-5)
+    assert [s for s, _, _ in chunks] == list(range(0, len(texts), 97))
+    np.testing.assert_allclose(np.concatenate([v for _, v, _ in chunks]), ref, atol=1e-5)
     old = fused_base.token_budget
     try:
         fused_base.token_budget = 300  # most batches are cut by tokens, not rows
@@ -150,3 +150,10 @@ def test_an_unfusable_model_runs_the_exported_graph(untrained_model, tmp_path, m
     monkeypatch.setattr(oo, "check_against", lambda *a: 1.0)  # a fused graph that disagrees is never used
     monkeypatch.setattr(oo, "supported", lambda config: None)
     assert oe.OnnxEncoder(folder).session_graph == enc.graph
+
+
+def test_encode_names_the_tagsets_it_truncated(fused_base, bundled_texts):
+    cut: list[int] = []
+    fused_base.encode(bundled_texts, truncated=cut)
+    embedder = Embedder("tagbert-base")
+    assert sorted(cut) == [i for i, t in enumerate(bundled_texts) if embedder.dropped_tags(t)] and cut

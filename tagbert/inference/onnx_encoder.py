@@ -226,16 +226,16 @@ class OnnxEncoder:
         return self.session.run(["embedding"], {"input_ids": ids, "attention_mask": mask})[0]
 
     def encode_chunks(self, texts: list[str], *, batch_size: int = 256, chunk: int | None = None):
-        """``(start, vectors)`` for consecutive chunks of ``texts``, in order: a writer can stream
-        them. The next chunk is tokenized on a thread (the tokenizer releases the GIL) while the
-        current one runs."""
+        """``(start, vectors, truncated)`` for consecutive chunks of ``texts``, in order (a writer
+        can stream them); ``truncated``: the indices into ``texts`` of the chunk's tagsets that the
+        maximum length cut. The next chunk is tokenized on a thread (the tokenizer releases the
+        GIL) while the current one runs."""
         from concurrent.futures import ThreadPoolExecutor
 
         chunk = chunk or self.chunk
-        starts = range(0, len(texts), chunk)
         with ThreadPoolExecutor(1) as pool:
             pending = pool.submit(self.tokenizer.encode_batch, list(texts[:chunk]))
-            for s in starts:
+            for s in range(0, len(texts), chunk):
                 encodings = pending.result()
                 if s + chunk < len(texts):
                     pending = pool.submit(self.tokenizer.encode_batch, list(texts[s + chunk:s + 2 * chunk]))
@@ -243,9 +243,13 @@ class OnnxEncoder:
                 vectors = np.empty((len(encodings), self.dimension), dtype=np.float32)
                 for rows in length_batches(lengths, batch_size, self.token_budget):
                     vectors[rows] = self._run([encodings[i] for i in rows])
-                yield s, vectors
+                truncated = [s + i for i in np.flatnonzero(lengths == self.max_length).tolist() if encodings[i].overflowing]
+                yield s, vectors, truncated
 
-    def encode(self, texts: list[str], *, batch_size: int = 256, progress: bool = False) -> np.ndarray:
+    def encode(self, texts: list[str], *, batch_size: int = 256, progress: bool = False,
+               truncated: list[int] | None = None) -> np.ndarray:
+        """The vectors of ``texts``; the indices of those the maximum length cut are appended to
+        ``truncated`` when it is given (no second tokenization is needed to warn about them)."""
         out = np.zeros((len(texts), self.dimension), dtype=np.float32)
         if not len(texts):
             return out
@@ -254,8 +258,10 @@ class OnnxEncoder:
             from tqdm.auto import tqdm
 
             bar = tqdm(total=len(texts), desc="embedding", unit="tagset")
-        for s, vectors in self.encode_chunks(texts, batch_size=batch_size):
+        for s, vectors, cut in self.encode_chunks(texts, batch_size=batch_size):
             out[s:s + len(vectors)] = vectors
+            if truncated is not None:
+                truncated.extend(cut)
             if bar is not None:
                 bar.update(len(vectors))
         if bar is not None:
