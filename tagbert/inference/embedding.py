@@ -114,20 +114,27 @@ class Embedder:
     def embed_texts(self, texts: list[str], *, batch_size: int = 256, progress: bool = False,
                     warn_truncation: bool = True) -> np.ndarray:
         check_batch_size(batch_size)
-        if warn_truncation:
-            for i, t in enumerate(texts):
-                n = self.dropped_tags(t)
-                if n:
-                    total = len(list(_tag_spans(t)))
-                    warnings.warn(f"tagset {i + 1}: {n} of {total} tags dropped (longer than "
-                                  f"{self.max_length} tokens)", stacklevel=2)
+        cut: list[int] | None = [] if self.backend == "onnx" else None  # the encoder names what it cut
+        if warn_truncation and cut is None:
+            self._warn_dropped(texts, range(len(texts)))
         if not texts:
             return np.zeros((0, self.dimension), dtype=np.float32)
         if self.backend == "onnx":
-            return self.model.encode(texts, batch_size=batch_size, progress=progress)
+            vectors = self.model.encode(texts, batch_size=batch_size, progress=progress, truncated=cut)
+            if warn_truncation:
+                self._warn_dropped(texts, sorted(cut))
+            return vectors
         # sentence-transformers sorts by length inside encode, so batches carry little padding
         return self.model.encode(texts, batch_size=batch_size, show_progress_bar=progress,
                                  convert_to_numpy=True, normalize_embeddings=False).astype(np.float32)
+
+    def _warn_dropped(self, texts: list[str], rows) -> None:
+        for i in rows:
+            n = self.dropped_tags(texts[i])
+            if n:
+                total = len(list(_tag_spans(texts[i])))
+                warnings.warn(f"tagset {i + 1}: {n} of {total} tags dropped (longer than "
+                              f"{self.max_length} tokens)", stacklevel=3)
 
     def embed(self, tagsets: Iterable[Tagset | str | dict], **kw) -> np.ndarray:
         return self.embed_texts(self.texts(tagsets), **kw)
