@@ -145,7 +145,7 @@ def load_tokenizer_json(folder: Path):
 
 # a batch holds at most this many padded tokens: its activations stay in cache, so a larger
 # --batch-size never runs slower than a small one (eval/bench_embed.py measures it)
-TOKEN_BUDGET = 4096
+TOKEN_BUDGET = 1024
 # tagsets tokenized at once; the next chunk is tokenized while this one runs
 CHUNK = 4096
 
