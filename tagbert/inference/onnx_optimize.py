@@ -188,7 +188,7 @@ def fused_graph_for(folder: str | Path, reference: str | Path, tokenizer, cache:
     """The folder's fused graph from ``cache``, built and checked against ``reference`` (the
     folder's current exported graph) on first use; None when the model cannot be fused, the
     fused graph disagrees with the reference, or the cache cannot be written."""
-    from ..io import atomic_path
+    from ..files.atomic import atomic_path
 
     reference = Path(reference)
     try:
