@@ -65,88 +65,115 @@ def build_fused(folder: str | Path, output: str | Path, *, cls_only: bool = True
     """Write the fused graph of the folder to ``output``; raises :class:`Unsupported`. ``cls_only=False``
     computes every row of the last layer too (only to measure what skipping them saves)."""
     import onnx
-    from onnx import TensorProto, helper, numpy_helper
+    from onnx import TensorProto, helper
 
     folder = Path(folder)
     config = json.loads((folder / "config.json").read_text(encoding="utf-8"))
     why = supported(config)
     if why:
         raise Unsupported(why)
-    w = _weights(folder)
-    hidden, heads, layers = config["hidden_size"], config["num_attention_heads"], config["num_hidden_layers"]
-    eps = float(config.get("layer_norm_eps", 1e-12))
-    inits: list = []
-    nodes: list = []
-
-    def const(name: str, value: np.ndarray) -> str:
-        inits.append(numpy_helper.from_array(np.ascontiguousarray(value), name))
-        return name
-
-    def node(op: str, inputs: list[str], out: str, ms: bool = False, **attrs) -> str:
-        nodes.append(helper.make_node(op, inputs, [out], name=out, domain="com.microsoft" if ms else "", **attrs))
-        return out
-
-    def linear_t(name: str) -> np.ndarray:  # torch stores (out, in); MatMul wants (in, out)
-        return w[f"{name}.weight"].T.astype(np.float32)
-
-    ids = node("Cast", ["input_ids"], "ids32", to=TensorProto.INT32)
-    mask = node("Cast", ["attention_mask"], "mask32", to=TensorProto.INT32)
-    # token type 0 everywhere (the exported graph's default): fold its embedding into the positions
-    pos = w["embeddings.position_embeddings.weight"] + w["embeddings.token_type_embeddings.weight"][0]
-    word = node("Gather", [const("word_embeddings", w["embeddings.word_embeddings.weight"]), ids], "word")
-    seq = node("Shape", ["input_ids"], "seq_len", start=1, end=2)
-    pos_rows = node("Slice", [const("pos_embeddings", pos), const("zero", np.array([0], np.int64)), seq,
-                              const("axis0", np.array([0], np.int64))], "pos_rows")
-    summed = node("Add", [word, pos_rows], "embedding_sum")
-    x = node("LayerNormalization", [summed, const("emb_ln_g", w["embeddings.LayerNorm.weight"]),
-                                    const("emb_ln_b", w["embeddings.LayerNorm.bias"])], "emb_out", axis=-1, epsilon=eps)
-
+    g = _FusedGraph(_weights(folder), float(config.get("layer_norm_eps", 1e-12)), config["num_attention_heads"])
+    layers = config["num_hidden_layers"]
+    x = g.embeddings()
     for i in range(layers):
-        p = f"encoder.layer.{i}"
         last = cls_only and i == layers - 1
-        q, k, v = (f"{p}.attention.self.{n}" for n in ("query", "key", "value"))
-        if not last:
-            wqkv = np.concatenate([linear_t(q), linear_t(k), linear_t(v)], axis=1)
-            bqkv = np.concatenate([w[f"{q}.bias"], w[f"{k}.bias"], w[f"{v}.bias"]])
-            attn = node("Attention", [x, const(f"l{i}_wqkv", wqkv), const(f"l{i}_bqkv", bqkv), mask], f"l{i}_attn",
-                        ms=True, num_heads=heads)
-            residual = x
-        else:  # the [CLS] row queries; every row gives keys and values
-            residual = node("Slice", [x, const("zero1", np.array([0], np.int64)), const("one1", np.array([1], np.int64)),
-                                      const("axis1", np.array([1], np.int64))], f"l{i}_cls")
-            qq = node("Add", [node("MatMul", [residual, const(f"l{i}_wq", linear_t(q))], f"l{i}_qm"),
-                              const(f"l{i}_bq", w[f"{q}.bias"])], f"l{i}_q")
-            kk = node("Add", [node("MatMul", [x, const(f"l{i}_wk", linear_t(k))], f"l{i}_km"),
-                              const(f"l{i}_bk", w[f"{k}.bias"])], f"l{i}_k")
-            vv = node("Add", [node("MatMul", [x, const(f"l{i}_wv", linear_t(v))], f"l{i}_vm"),
-                              const(f"l{i}_bv", w[f"{v}.bias"])], f"l{i}_v")
-            attn = node("MultiHeadAttention", [qq, kk, vv, "", mask], f"l{i}_attn", ms=True, num_heads=heads)
-        o = f"{p}.attention.output"
-        proj = node("MatMul", [attn, const(f"l{i}_wo", linear_t(f"{o}.dense"))], f"l{i}_proj")
-        x1 = node("SkipLayerNormalization", [proj, residual, const(f"l{i}_ln1_g", w[f"{o}.LayerNorm.weight"]),
-                                            const(f"l{i}_ln1_b", w[f"{o}.LayerNorm.bias"]),
-                                            const(f"l{i}_bo", w[f"{o}.dense.bias"])], f"l{i}_ln1", ms=True, epsilon=eps)
-        up = node("MatMul", [x1, const(f"l{i}_wi", linear_t(f"{p}.intermediate.dense"))], f"l{i}_up")
-        act = node("BiasGelu", [up, const(f"l{i}_bi", w[f"{p}.intermediate.dense.bias"])], f"l{i}_gelu", ms=True)
-        down = node("MatMul", [act, const(f"l{i}_wd", linear_t(f"{p}.output.dense"))], f"l{i}_down")
-        x = node("SkipLayerNormalization", [down, x1, const(f"l{i}_ln2_g", w[f"{p}.output.LayerNorm.weight"]),
-                                           const(f"l{i}_ln2_b", w[f"{p}.output.LayerNorm.bias"]),
-                                           const(f"l{i}_bd", w[f"{p}.output.dense.bias"])], f"l{i}_out", ms=True, epsilon=eps)
+        x = g.layer(i, x, cls_only=last)
     if layers == 0 or not cls_only:
-        x = node("Slice", [x, const("zero1", np.array([0], np.int64)), const("one1", np.array([1], np.int64)),
-                           const("axis1", np.array([1], np.int64))], "cls")
-    node("Squeeze", [x, const("squeeze_axis", np.array([1], np.int64))], "embedding")
+        x = g.cls_row(x, "cls")
+    g.node("Squeeze", [x, g.const("squeeze_axis", np.array([1], np.int64))], "embedding")
     graph = helper.make_graph(
-        nodes, "tagbert_fused",
+        g.nodes, "tagbert_fused",
         [helper.make_tensor_value_info("input_ids", TensorProto.INT64, ["batch", "sequence"]),
          helper.make_tensor_value_info("attention_mask", TensorProto.INT64, ["batch", "sequence"])],
-        [helper.make_tensor_value_info("embedding", TensorProto.FLOAT, ["batch", hidden])], inits)
+        [helper.make_tensor_value_info("embedding", TensorProto.FLOAT, ["batch", config["hidden_size"]])], g.inits)
     model = helper.make_model(graph, opset_imports=[helper.make_opsetid("", 17), helper.make_opsetid("com.microsoft", 1)],
-                              producer_name="tagbert.onnx_optimize")
+                              producer_name="tagbert fused graph")
     onnx.checker.check_model(model)
     output = Path(output)
     onnx.save(model, str(output))
     return output
+
+
+class _FusedGraph:
+    """The nodes and initialisers of a BERT encoder written with ONNX Runtime's fused CPU ops."""
+
+    def __init__(self, w: dict[str, np.ndarray], eps: float, heads: int):
+        self.w, self.eps, self.heads = w, eps, heads
+        self.inits: list = []
+        self.nodes: list = []
+
+    def const(self, name: str, value: np.ndarray) -> str:
+        from onnx import numpy_helper
+
+        self.inits.append(numpy_helper.from_array(np.ascontiguousarray(value), name))
+        return name
+
+    def node(self, op: str, inputs: list[str], out: str, ms: bool = False, **attrs) -> str:
+        from onnx import helper
+
+        self.nodes.append(helper.make_node(op, inputs, [out], name=out, domain="com.microsoft" if ms else "", **attrs))
+        return out
+
+    def linear_t(self, name: str) -> np.ndarray:  # torch stores (out, in); MatMul wants (in, out)
+        return self.w[f"{name}.weight"].T.astype(np.float32)
+
+    def embeddings(self) -> str:
+        from onnx import TensorProto
+
+        w, node, const = self.w, self.node, self.const
+        ids = node("Cast", ["input_ids"], "ids32", to=TensorProto.INT32)
+        self.mask = node("Cast", ["attention_mask"], "mask32", to=TensorProto.INT32)
+        # token type 0 everywhere (the exported graph's default): fold its embedding into the positions
+        pos = w["embeddings.position_embeddings.weight"] + w["embeddings.token_type_embeddings.weight"][0]
+        word = node("Gather", [const("word_embeddings", w["embeddings.word_embeddings.weight"]), ids], "word")
+        seq = node("Shape", ["input_ids"], "seq_len", start=1, end=2)
+        pos_rows = node("Slice", [const("pos_embeddings", pos), const("zero", np.array([0], np.int64)), seq,
+                                  const("axis0", np.array([0], np.int64))], "pos_rows")
+        summed = node("Add", [word, pos_rows], "embedding_sum")
+        return node("LayerNormalization", [summed, const("emb_ln_g", w["embeddings.LayerNorm.weight"]),
+                                           const("emb_ln_b", w["embeddings.LayerNorm.bias"])], "emb_out",
+                    axis=-1, epsilon=self.eps)
+
+    def cls_row(self, x: str, out: str) -> str:
+        return self.node("Slice", [x, self.const("zero1", np.array([0], np.int64)),
+                                   self.const("one1", np.array([1], np.int64)),
+                                   self.const("axis1", np.array([1], np.int64))], out)
+
+    def _projection(self, i: int, x: str, name: str, short: str) -> str:
+        m = self.node("MatMul", [x, self.const(f"l{i}_w{short}", self.linear_t(name))], f"l{i}_{short}m")
+        return self.node("Add", [m, self.const(f"l{i}_b{short}", self.w[f"{name}.bias"])], f"l{i}_{short}")
+
+    def attention(self, i: int, x: str, cls_only: bool) -> tuple[str, str]:
+        """(attention output, its residual); with ``cls_only`` the [CLS] row queries and every row
+        gives keys and values."""
+        w, p = self.w, f"encoder.layer.{i}.attention.self"
+        q, k, v = f"{p}.query", f"{p}.key", f"{p}.value"
+        if not cls_only:
+            wqkv = np.concatenate([self.linear_t(q), self.linear_t(k), self.linear_t(v)], axis=1)
+            bqkv = np.concatenate([w[f"{q}.bias"], w[f"{k}.bias"], w[f"{v}.bias"]])
+            return self.node("Attention", [x, self.const(f"l{i}_wqkv", wqkv), self.const(f"l{i}_bqkv", bqkv),
+                                           self.mask], f"l{i}_attn", ms=True, num_heads=self.heads), x
+        residual = self.cls_row(x, f"l{i}_cls")
+        qq, kk, vv = self._projection(i, residual, q, "q"), self._projection(i, x, k, "k"), self._projection(i, x, v, "v")
+        return self.node("MultiHeadAttention", [qq, kk, vv, "", self.mask], f"l{i}_attn", ms=True,
+                         num_heads=self.heads), residual
+
+    def layer(self, i: int, x: str, *, cls_only: bool) -> str:
+        w, node, const, p = self.w, self.node, self.const, f"encoder.layer.{i}"
+        attn, residual = self.attention(i, x, cls_only)
+        o = f"{p}.attention.output"
+        proj = node("MatMul", [attn, const(f"l{i}_wo", self.linear_t(f"{o}.dense"))], f"l{i}_proj")
+        x1 = node("SkipLayerNormalization", [proj, residual, const(f"l{i}_ln1_g", w[f"{o}.LayerNorm.weight"]),
+                                            const(f"l{i}_ln1_b", w[f"{o}.LayerNorm.bias"]),
+                                            const(f"l{i}_bo", w[f"{o}.dense.bias"])], f"l{i}_ln1", ms=True,
+                  epsilon=self.eps)
+        up = node("MatMul", [x1, const(f"l{i}_wi", self.linear_t(f"{p}.intermediate.dense"))], f"l{i}_up")
+        act = node("BiasGelu", [up, const(f"l{i}_bi", w[f"{p}.intermediate.dense.bias"])], f"l{i}_gelu", ms=True)
+        down = node("MatMul", [act, const(f"l{i}_wd", self.linear_t(f"{p}.output.dense"))], f"l{i}_down")
+        return node("SkipLayerNormalization", [down, x1, const(f"l{i}_ln2_g", w[f"{p}.output.LayerNorm.weight"]),
+                                              const(f"l{i}_ln2_b", w[f"{p}.output.LayerNorm.bias"]),
+                                              const(f"l{i}_bd", w[f"{p}.output.dense.bias"])], f"l{i}_out",
+                    ms=True, epsilon=self.eps)
 
 
 def _feeds(tokenizer, texts: list[str]) -> dict[str, np.ndarray]:
