@@ -157,3 +157,22 @@ def test_encode_names_the_tagsets_it_truncated(fused_base, bundled_texts):
     fused_base.encode(bundled_texts, truncated=cut)
     embedder = Embedder("tagbert-base")
     assert sorted(cut) == [i for i, t in enumerate(bundled_texts) if embedder.dropped_tags(t)] and cut
+
+
+@pytest.mark.parametrize("damage", ["truncated", "empty", "foreign"])
+def test_a_damaged_cached_fused_graph_is_rebuilt(untrained_model, tagbert_base_graph_bytes, tmp_path, damage):
+    folder = tmp_path / "model"
+    shutil.copytree(untrained_model, folder)
+    first = oe.OnnxEncoder(folder)
+    want = first.encode(["highway=primary", "amenity=cafe;name=x"])
+    graph = first.session_graph
+    data = graph.read_bytes()
+    graph.write_bytes({"truncated": data[: len(data) // 2], "empty": b"", "foreign": tagbert_base_graph_bytes}[damage])
+    again = oe.OnnxEncoder(folder)
+    assert again.session_graph == graph and graph.read_bytes() == data  # rebuilt in place, the same graph
+    np.testing.assert_allclose(again.encode(["highway=primary", "amenity=cafe;name=x"]), want, atol=1e-6)
+
+
+@pytest.fixture(scope="module")
+def tagbert_base_graph_bytes(fused_base):
+    return fused_base.session_graph.read_bytes()  # another model's fused graph

@@ -173,11 +173,13 @@ def test_damaged_folder_graph_is_refused(how, base_copy, built_cache, tmp_path, 
 
 
 def test_shipped_graph_still_used(base_copy, tmp_path, monkeypatch, capfd):
-    """The check does not cost tagbert-base its shipped graph: no cache graph is built, and the
-    vectors are those of --backend torch."""
+    """The check does not cost tagbert-base its shipped graph: no exported graph is rebuilt in the
+    cache (only the fused graph derived from the shipped one is), and the vectors are those of
+    --backend torch."""
     monkeypatch.setenv("TAGBERT_CACHE", str(tmp_path / "cache"))
     got, err = _embed(capfd, "--model", base_copy)
-    assert err == [] and not list((tmp_path / "cache").rglob("*.onnx"))
+    rebuilt = [p for p in (tmp_path / "cache").rglob("*.onnx") if "onnx-fused" not in p.parts]
+    assert err == [] and not rebuilt
     want, _ = _embed(capfd, "--backend", "torch", "--model", base_copy)
     np.testing.assert_allclose(got, want, atol=1e-4)
 

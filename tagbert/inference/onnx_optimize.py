@@ -226,7 +226,8 @@ def fused_graph_for(folder: str | Path, reference: str | Path, tokenizer, cache:
     dest = cache / key[:32]
     try:
         meta = json.loads((dest / META).read_text(encoding="utf-8"))
-        if meta.get("key") == key and (dest / GRAPH).is_file():
+        # a damaged or replaced graph in the cache is rebuilt, never run
+        if meta.get("key") == key and (dest / GRAPH).is_file() and _file_sha256(dest / GRAPH) == meta.get("graph_sha256"):
             return dest / GRAPH
     except (OSError, ValueError):
         pass
@@ -239,6 +240,7 @@ def fused_graph_for(folder: str | Path, reference: str | Path, tokenizer, cache:
             (tmp / META).write_text(json.dumps({
                 "key": key, "fusion_version": FUSION_VERSION, "reference": reference_meta,
                 "reference_graph_sha256": _file_sha256(reference), "max_abs_diff_vs_reference": diff,
+                "graph_sha256": _file_sha256(tmp / GRAPH),
             }, indent=2) + "\n", encoding="utf-8")
     except Exception:  # noqa: BLE001 - any failure leaves the exported graph in use, which is correct
         return None
