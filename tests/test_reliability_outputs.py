@@ -263,8 +263,9 @@ def test_threads_are_capped_at_the_core_count(command, threads, small, tmp_path)
     argv = {"merge": ["merge", small], "extract": ["extract", "bundled:helsinki", "--reader", "duckdb"]}[command]
     proc = _cli(*argv, "-q", "--threads", n, "-o", tmp_path / "o.parquet", timeout=120)
     assert proc.returncode == 0, proc.stderr[-2000:]
-    assert f"tagbert {command}: note: --threads {n} is more than the {_cores()} cores here; using {_cores()}" \
-        in _lines(proc.stderr), proc.stderr
+    c = _cores()
+    assert f"tagbert {command}: note: --threads {n} is more than the {c} CPU core{'s' if c != 1 else ''} here; " \
+           f"using {c}" in _lines(proc.stderr), proc.stderr
 
 
 def _alias_bomb(levels: int, width: int = 9) -> str:
@@ -408,7 +409,7 @@ def test_full_disk_names_the_output(case, small, tmp_path, on_full_disk):
     proc = on_full_disk(size, disk, *argv(small, disk))
     command = argv(small, disk)[0]
     assert proc.returncode == 2, (proc.returncode, proc.stderr[-3000:])
-    lines = _lines(proc.stderr)
+    lines = [line for line in _lines(proc.stderr) if ": warning: " not in line]  # embed's truncation notes
     assert "Traceback" not in proc.stderr and len(lines) == 1, proc.stderr[-3000:]
     assert lines[0].startswith(f"tagbert {command}: error: {disk / name}: ") and "no space left on device" in lines[0]
 
@@ -433,7 +434,6 @@ UTF8_WRITERS = {  # argv given the corpus and the output path
     "embed-json": lambda s, o: ["embed", "highway=primary", "-o", o + ".json"],
     "embed-npy": lambda s, o: ["embed", "highway=primary", "--format", "npy", "-o", o + ".npy"],
     "embed-parquet": lambda s, o: ["embed", "highway=primary", "-o", o + ".parquet"],
-    "index": lambda s, o: ["index", str(s), "--model", "bag-of-tags", "-q", "-o", o],
     "tokenizer": lambda s, o: ["tokenizer", str(s), "--vocab-size", "800", "-o", o],
     "pairs": lambda s, o: ["pairs", str(s), "-o", o],
 }
@@ -447,6 +447,16 @@ def test_output_name_that_is_not_utf8(writer, small, tmp_path):
     proc = _cli(*argv)  # a process of its own: what it prints goes to a real stdout
     assert proc.returncode == 0, proc.stderr[-3000:]
     assert [os.fsencode(p.name) for p in out.iterdir()] == [os.fsencode(Path(argv[-1]).name)]
+
+
+def test_index_folder_name_that_is_not_utf8(small, tmp_path, capfd):
+    """faiss and Arrow read an index folder by a UTF-8 path: such a folder is refused in one line,
+    as an output (nothing is written) and as a corpus."""
+    out = tmp_path / NAME
+    _fails(["index", str(small), "--model", "bag-of-tags", "-q", "-o", str(out)], capfd, "caf\\xe9", "not valid UTF-8")
+    assert list(tmp_path.iterdir()) == []
+    out.mkdir()
+    _fails(["neighbors", "a=b", "--model", "bag-of-tags", "--corpus", str(out)], capfd, "caf\\xe9", "not valid UTF-8")
 
 
 UTF8_READERS = {
