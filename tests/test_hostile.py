@@ -116,8 +116,9 @@ def test_own_output_is_replaced_and_overwrite_confirms(small, tmp_path, capsys):
     assert main(argv + ["--overwrite"]) == 0 and not (out / "notes.txt").exists()
     (tmp_path / "empty").mkdir()
     assert main(argv[:-1] + [str(tmp_path / "empty")]) == 0
-    (out / ".tagbert-index").unlink()  # an index written before the markers existed: its own files only
-    assert main(argv) == 0 and (out / ".tagbert-index").is_file()
+    (out / ".tagbert-index").unlink()  # no marker, whatever its files are named: not guessed to be ours
+    assert main(argv) == 2 and not (out / ".tagbert-index").exists()
+    assert main(argv + ["--overwrite"]) == 0 and (out / ".tagbert-index").is_file()
 
 
 def test_every_folder_writer_names_its_kind():

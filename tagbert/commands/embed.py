@@ -33,7 +33,7 @@ def run(args) -> int:
 
     at_least(args.batch_size, 1, "--batch-size")
     if args.output:
-        check_output_file(args.output)
+        check_output_file(args.output, inputs=[args.input] if args.input not in (None, "-") else [])
     tagsets = read_inputs(args.tagsets, args.input)
     fmt = output_format(args.format, args.output)  # before the model loads
     if not tagsets:

@@ -22,10 +22,11 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
+    from ..files.bundled import expand_inputs
     from ..files.rules import check_output_file
     from ..data.extract import extract
 
-    check_output_file(args.output)
+    check_output_file(args.output, inputs=expand_inputs(args.inputs))
     check_threads(args)
     stats = extract(args.inputs, args.output, progress=not args.quiet, reader=args.reader, threads=args.threads,
                     memory_limit=args.memory_limit, temp_directory=args.temp_dir)

@@ -21,7 +21,7 @@ def run(args) -> int:
     from ..files.rules import check_output_file
     from ..data.extract import merge
 
-    check_output_file(args.output)
+    check_output_file(args.output, inputs=args.parts)
     check_threads(args)
     stats = merge(args.parts, args.output, threads=args.threads, memory_limit=args.memory_limit,
                   temp_directory=args.temp_dir)
