@@ -16,7 +16,8 @@ import uuid
 from collections.abc import Iterator
 from pathlib import Path
 
-from .rules import check_replaceable, marker_name
+from .rules import check_replaceable, check_special_output, marker_name, shown_path
+from .write_errors import os_error_of, output_error
 
 @contextlib.contextmanager
 def atomic_path(dest: str | os.PathLike, *, is_dir: bool = False, kind: str | None = None,
@@ -33,12 +34,14 @@ def atomic_path(dest: str | os.PathLike, *, is_dir: bool = False, kind: str | No
     permissions (``0o666`` / ``0o777`` less the umask), not the private ones of a temporary file.
 
     A folder with a ``kind`` follows :func:`check_replaceable` (checked before the work starts)
-    and gets its marker file. An OSError about the temporary entry (a full disk, no permission)
-    is raised as an OutputError naming ``dest``.
+    and gets its marker file. ``dest`` is never a symbolic link, a FIFO or a device. An error
+    about the temporary entry (a full disk, however the library says it; no permission) is raised
+    as an OutputError naming ``dest``.
     """
-    dest = Path(dest)
+    dest = check_special_output(dest)
     if is_dir and kind is not None:
         check_replaceable(dest, kind, overwrite=overwrite)
+    _check_utf8_folder(dest)
     tmp = _temporary_sibling(dest, is_dir)
     with _LOCK:
         _IN_PROGRESS.add(str(tmp))
@@ -48,10 +51,11 @@ def atomic_path(dest: str | os.PathLike, *, is_dir: bool = False, kind: str | No
             if is_dir and kind is not None:
                 (tmp / marker_name(kind)).write_text(f"tagbert {kind} folder\n", encoding="utf-8")
             _put_in_place(tmp, dest, is_dir)
-        except OSError as e:
+        except Exception as e:  # noqa: BLE001  (faiss, tokenizers and numpy report a full disk their own way)
+            os_error = os_error_of(e, tmp)  # before the removal: a full disk is still full
             _remove(tmp)
-            err = _output_error(dest, e, tmp)
-            if err is e:
+            err = output_error(dest, os_error, tmp) if os_error is not None else e
+            if err is e or err is os_error:
                 raise
             raise err from e
         except BaseException:
@@ -68,7 +72,7 @@ def _temporary_sibling(dest: Path, is_dir: bool) -> Path:
     try:
         dest.parent.mkdir(parents=True, exist_ok=True)
     except OSError as e:
-        raise _output_error(dest, e, None) from e
+        raise output_error(dest, e, None) from e
     prefix = f"{_head(dest)}.{os.getpid()}."
     try:
         if is_dir:
@@ -77,7 +81,20 @@ def _temporary_sibling(dest: Path, is_dir: bool) -> Path:
         os.close(fd)
         return Path(name)
     except OSError as e:
-        raise _output_error(dest, e, None) from e
+        raise output_error(dest, e, None) from e
+
+
+def _check_utf8_folder(dest: Path) -> None:
+    """The Parquet, faiss and tokenizer writers take a path as UTF-8 text: an output in a folder
+    whose path is not valid UTF-8 is refused in one line (a name that is not is fine: its
+    temporary name leaves those bytes out)."""
+    from ..errors import InputError
+
+    try:
+        os.fsencode(dest.parent).decode("utf-8")
+    except UnicodeDecodeError:
+        raise InputError(f"{shown_path(dest)}: the folder's path is not valid UTF-8, which the file "
+                         f"writers cannot take; choose another folder") from None
 
 
 def _put_in_place(tmp: Path, dest: Path, is_dir: bool) -> None:
@@ -116,26 +133,6 @@ def scratch_dir(prefix: str, parent: str | os.PathLike | None = None) -> Iterato
         shutil.rmtree(tmp, ignore_errors=True)
 
 
-# errors of writing an output (not of reading an input) even when the library names no file
-_WRITE_ERRNOS = {errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.EFBIG}
-
-
-def _output_error(dest: Path, e: OSError, tmp: Path | None) -> OSError | BaseException:
-    """``e`` as an OutputError naming ``dest`` when it is about writing ``dest`` (its temporary
-    entry, its parent, or a full disk), else ``e`` itself (an input's error keeps its own name)."""
-    from ..errors import OutputError
-
-    name = str(e.filename) if e.filename is not None else None
-    ours = name is None and (e.errno in _WRITE_ERRNOS or tmp is None)
-    if name is not None:
-        ours = tmp is not None and (name == str(tmp) or name.startswith(str(tmp) + os.sep))
-        ours = ours or tmp is None or name == str(dest) or (e.errno in _WRITE_ERRNOS)
-    if not ours:
-        return e
-    reason = e.strerror or str(e)
-    return OutputError(f"{dest}: cannot write the output ({reason[:1].lower()}{reason[1:]})")
-
-
 def write_text(dest: str | os.PathLike, text: str) -> Path:
     """Write ``text`` (UTF-8) to ``dest`` atomically: the old file or the new one, never half."""
     with atomic_path(dest) as tmp:
@@ -158,7 +155,7 @@ _STALE = re.compile(r"\.(\d+)\.[A-Za-z0-9_]+\.(?:tmp|old)|\.old-(\d+)")  # after
 def _head(dest: Path) -> str:
     """The start of ``dest``'s temporary names: a dot and the name, cut to 120 bytes so that the
     temporary name stays within the 255-byte limit when ``dest``'s own name nearly fills it."""
-    return "." + dest.name.encode("utf-8")[:120].decode("utf-8", "ignore")
+    return "." + os.fsencode(dest.name)[:120].decode("utf-8", "ignore")  # bytes not UTF-8 left out
 
 
 def _remove(path: Path) -> None:
@@ -192,6 +189,23 @@ def _set_default_mode(path: Path, is_dir: bool) -> None:
             os.chmod(path, (0o777 if is_dir else 0o666) & ~_umask())
     except OSError:
         pass
+    if is_dir:
+        give_default_modes(path)
+
+
+def give_default_modes(folder: str | os.PathLike) -> None:
+    """Every file and folder below ``folder`` gets the mode a plain open() or mkdir() gives
+    (``0o666`` / ``0o777`` less the umask): safetensors writes its weights ``0600``, and another
+    user could not read a shared model."""
+    mask = _umask()
+    for root, dirs, files in os.walk(folder):
+        for name, mode in [(d, 0o777) for d in dirs] + [(f, 0o666) for f in files]:
+            p = os.path.join(root, name)
+            try:
+                if not os.path.islink(p):
+                    os.chmod(p, mode & ~mask)
+            except OSError:
+                pass
 
 
 def _exchange(a: Path, b: Path) -> bool:
