@@ -18,10 +18,11 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
-    from ..files.rules import check_output_folder
+    from ..files.rules import check_output_folder, check_utf8_path
     from ..inference.index import build_index
 
     check_output_folder(args.output, "index", overwrite=args.overwrite)
+    check_utf8_path(args.output, "index")  # written, it could not be read back (faiss, Arrow)
     index = build_index(args.corpus, args.model, args.output, progress=not args.quiet, overwrite=args.overwrite,
                         backend=args.backend)
     print(f"indexed {len(index.texts):,} tagsets ({index.embeddings.shape[1]} dims, model {index.meta['model']}) "

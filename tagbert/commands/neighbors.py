@@ -19,9 +19,12 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
+    from ..files.rules import check_utf8_path
     from ..inference.index import find_neighbors
 
     at_least(args.k, 1, "--k")
+    if args.corpus is not None:
+        check_utf8_path(args.corpus, "corpus")
     for cos, text in find_neighbors(args.tagset, args.model, k=args.k, corpus=args.corpus,
                                     progress=not args.quiet, backend=args.backend):
         print(f"{cos:+.4f}\t{text}")

@@ -23,7 +23,7 @@ from pathlib import Path
 
 import pyarrow as pa
 
-from ..files.rules import check_input_file
+from ..files.rules import check_input_file, check_utf8_path
 from ..errors import InputError, ResourceError
 from ..files.atomic import atomic_path
 from ..files.bundled import expand_inputs
@@ -43,7 +43,7 @@ _PROGRESS_DELAY = 2.0
 def _check_input_file(path: Path) -> None:
     """Fail fast, before any reading, on problems that need no parser (missing, a folder,
     unreadable, empty)."""
-    check_input_file(path, "an OSM file")
+    check_input_file(check_utf8_path(path, "OSM"), "an OSM file")
 
 
 def _describe_osmium_error(path: Path, err: BaseException) -> str:

@@ -20,7 +20,7 @@ from pathlib import Path
 
 import pyarrow as pa
 
-from ..files.rules import check_input_file
+from ..files.rules import check_input_file, check_utf8_path
 from ..errors import InputError
 from ..files.atomic import atomic_path
 from ..files.bundled import OSM_SUFFIXES
@@ -107,7 +107,7 @@ def open_tagsets(path: str | os.PathLike):
     with usable types; every problem is a one-line InputError naming the file."""
     import pyarrow.parquet as pq
 
-    path = check_input_file(path, "a tagsets Parquet file")
+    path = check_input_file(check_utf8_path(path, "Parquet"), "a tagsets Parquet file")
     try:
         pf = pq.ParquetFile(path)
         _check_schema(pf.schema_arrow, path)
