@@ -31,13 +31,21 @@ def build_parser(prog: str = "tagbert/pretrain.py") -> argparse.ArgumentParser:
     p.add_argument("--resume", action="store_true", help="continue from the newest checkpoint of the run")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
     p.add_argument("--overwrite", action="store_true",
-                   help="replace the run's model folder even if it is not a tagbert model folder")
+                   help="replace the run's model folder, checkpoints and logs even if tagbert did not write them")
     p.add_argument("--debug", action="store_true", help="show tracebacks on errors")
     return p
 
 
 def main(argv: list[str] | None = None, prog: str = "tagbert/pretrain.py") -> int:
     args = build_parser(prog).parse_args(argv)
+    try:
+        return _main(args)
+    except KeyboardInterrupt:  # anywhere: loading torch, training, saving
+        print("tagbert pretrain: interrupted", file=sys.stderr)
+        return 130
+
+
+def _main(args) -> int:
     try:
         from tagbert.config import load_config
         from tagbert.runs import RunFolder

@@ -51,6 +51,20 @@ def test_last_line_is_model_folder_and_run_dir_has_artifacts(tiny_run):
     assert [c.name for c in ckpts] == ["checkpoint-10", "checkpoint-20", "checkpoint-30"]
 
 
+def test_outputs_are_marked_and_get_the_umask(tiny_run):
+    """The run's pretrain outputs carry their kind markers (a rerun replaces them, nothing else
+    does), and every file gets the umask: safetensors writes its weights 0600 on its own."""
+    run, _ = tiny_run
+    assert (run / ".tagbert-pretrain").is_file() and (run / "checkpoints" / ".tagbert-checkpoints").is_file()
+    assert (run / "model" / ".tagbert-model").is_file()
+    mask = os.umask(0o022)
+    os.umask(mask)
+    files = [p for d in ("model", "checkpoints") for p in (run / d).rglob("*") if p.is_file()]
+    assert any(p.name == "model.safetensors" for p in files)
+    assert {str(p.relative_to(run)): oct(p.stat().st_mode & 0o777) for p in files
+            if p.stat().st_mode & 0o777 != 0o666 & ~mask} == {}
+
+
 def test_loss_falls_and_embeddings_differ(tiny_run):
     run, _ = tiny_run
     rows = [json.loads(line) for line in (run / "train_log.jsonl").read_text().splitlines()]

@@ -97,3 +97,20 @@ def log_history_callback(path: Path, is_main: bool = True):
                 write_log_history(path, state.log_history)
 
     return LogHistoryFile()
+
+
+def default_modes_callback(is_main: bool = True):
+    """A callback that gives every file of a checkpoint just saved the umask's mode, as every
+    other file tagbert writes has (safetensors writes its weights ``0600``)."""
+    from transformers import TrainerCallback
+
+    from ..files.atomic import give_default_modes
+
+    class DefaultModes(TrainerCallback):
+        def on_save(self, args, state, control, **kwargs):
+            folder = Path(args.output_dir) / f"checkpoint-{state.global_step}"
+            if is_main and folder.is_dir():
+                give_default_modes(folder)
+            return control
+
+    return DefaultModes()

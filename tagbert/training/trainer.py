@@ -17,11 +17,12 @@ from pathlib import Path
 
 from ..config import RunConfig, save_config
 from ..errors import InputError
-from ..files.rules import check_replaceable
 from ..runs import RunFolder
-from .callbacks import disk_full_is_one_line, finite_loss_callback, log_history_callback, write_log_history
+from .callbacks import (default_modes_callback, disk_full_is_one_line, finite_loss_callback, log_history_callback,
+                        write_log_history)
 from .checkpoints import checkpoint_step, find_checkpoints
 from .model_card import write_model_card
+from .run_outputs import check_outputs, mark_outputs
 
 
 def build_loss(model, cfg: RunConfig, world_size: int):
@@ -53,8 +54,8 @@ def per_device_batch(t, world: int) -> int:
 
 
 def pretrain(cfg: RunConfig, *, resume: bool = False, progress: bool = True, overwrite: bool = False) -> Path:
-    """Train per ``cfg`` and write the final model folder; return its path. An existing model
-    folder that is not a tagbert model folder is kept (an error before training) unless ``overwrite``."""
+    """Train per ``cfg`` and write the final model folder; return its path. Outputs tagbert did not
+    write (a model folder, checkpoints, logs) are kept, an error before training, unless ``overwrite``."""
     import torch
     from accelerate import PartialState
 
@@ -64,7 +65,7 @@ def pretrain(cfg: RunConfig, *, resume: bool = False, progress: bool = True, ove
     world, is_main = state.num_processes, state.is_main_process
     run = RunFolder.of(cfg)
     ckpt = _check_run(cfg, run, world, resume)
-    check_replaceable(run.model, "model", overwrite=overwrite)
+    check_outputs(run, overwrite=overwrite)  # model/, checkpoints/, logs: tagbert's own or --overwrite
     _note_threads(world, is_main)
     state.wait_for_everyone()  # every rank has looked before rank 0 removes anything
     if is_main:
@@ -74,7 +75,8 @@ def pretrain(cfg: RunConfig, *, resume: bool = False, progress: bool = True, ove
     trainer, model, has_val = build_trainer(cfg, run, world=world, is_main=is_main, progress=progress,
                                             callbacks=[log_history_callback(run.train_log, is_main),
                                                        finite_loss_callback(run.checkpoints, is_main),
-                                                       portable_checkpoints_callback()], state=state)
+                                                       portable_checkpoints_callback(),
+                                                       default_modes_callback(is_main)], state=state)
     started = time.time()
     with disk_full_is_one_line(run.checkpoints, world, is_main, checkpoint=True):
         trainer.train(resume_from_checkpoint=str(ckpt) if ckpt else None)
@@ -117,11 +119,9 @@ def _prepare_run_folder(cfg: RunConfig, run: RunFolder, resume: bool, ckpt: Path
     """Rank 0: record the config; a fresh run clears old logs and checkpoints, a resumed one drops
     incomplete checkpoints and writes the log as the checkpoint's own history (the rows a killed
     run logged after it go)."""
-    run.root.mkdir(parents=True, exist_ok=True)
+    mark_outputs(run, resume)  # a fresh run's old log and checkpoints go (pretrain's own: check_outputs)
     save_config(cfg, run.pretrain_config)
     if not resume:
-        run.train_log.unlink(missing_ok=True)
-        shutil.rmtree(run.checkpoints, ignore_errors=True)
         return
     step = checkpoint_step(ckpt)
     _, incomplete = find_checkpoints(run.checkpoints, world)
