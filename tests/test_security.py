@@ -484,9 +484,9 @@ def test_eval_figure_names_from_hostile_model_names_stay_inside(sandbox, untrain
     assert all(p.parent == sandbox.out for p in sandbox.out.iterdir())
     pngs = [n for n in written if n.endswith(".png")]
     assert len(pngs) == 2 * len(names) + 1  # heat map and PCA per model (none overwritten) + one loss plot
-    assert written == sorted(pngs + ["metrics.json", "report.md"])
+    assert written == sorted(pngs + [".tagbert-eval", "metrics.json", "report.md"])  # and its kind marker
     assert all(Path(f).parent == sandbox.out for f in metrics["figures"])
-    assert not any(n.startswith(".") for n in written)  # no temporary leftovers
+    assert not any(n.startswith(".") for n in written if n != ".tagbert-eval")  # no temporary leftovers
 
 
 def _tiny_osm(path: Path) -> Path:

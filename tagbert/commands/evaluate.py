@@ -26,6 +26,8 @@ def register(subparsers) -> None:
     add_backend_arg(p, "onnx (default): model folders with [CLS] pooling on ONNX Runtime; other folders and the "
                        "minilm and random-tagbert baselines on torch; torch: every folder on sentence-transformers "
                        "(the same figures to 1e-4)")
+    p.add_argument("--overwrite", action="store_true",
+                   help="replace the output folder even if it is not a previous output of this command")
     p.set_defaults(func=run)
 
 
@@ -40,8 +42,9 @@ def run(args) -> int:
         check_input_folder(args.run, "a run folder")
     if args.panel is not None and "figures" in suites:
         check_input_file(args.panel, "a panel file")
-    check_output_folder(args.output)
+    check_output_folder(args.output, "eval", overwrite=args.overwrite)
     metrics = run_eval(args.models, args.output, args.run, suites=suites, max_bases=args.max_bases,
-                       seed=args.seed, k=args.k, panel=args.panel, progress=not args.quiet, backend=args.backend)
+                       seed=args.seed, k=args.k, panel=args.panel, progress=not args.quiet, backend=args.backend,
+                       overwrite=args.overwrite)
     print(metrics["report"])
     return 0

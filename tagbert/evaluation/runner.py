@@ -10,7 +10,8 @@ import random
 from pathlib import Path
 
 from ..errors import InputError
-from ..files.atomic import write_text
+from ..files.atomic import atomic_path, write_text
+from ..files.rules import check_replaceable
 from ..synth.run_relevance import run_matcher
 from .run_data import load_run, real_part
 from .evaluators import (SUITES, ClassSeparation, Evaluator, Figures, Generalisation, LinearProbes, Neighbors,
@@ -22,13 +23,15 @@ from .report import render_report, tables
 
 def run_eval(model_specs: list[str], out_dir: str | Path, run_dir: str | Path = "runs/quickstart", *,
              suites=SUITES, max_bases: int = 3000, seed: int = 0, k: int = 10, panel: str | Path | None = None,
-             progress: bool = True, backend: str = "onnx") -> dict:
-    """Evaluate every model on every suite; write metrics.json, report.md and PNGs to ``out_dir``.
-    Model folders run on ``backend`` (:class:`~tagbert.inference.embedding.Embedder`: ONNX Runtime
-    where the graph is exact, else torch)."""
+             progress: bool = True, backend: str = "onnx", overwrite: bool = False) -> dict:
+    """Evaluate every model on every suite; write metrics.json, report.md and PNGs to ``out_dir``,
+    a folder of its own (kind ``eval``: missing, empty or an earlier eval's, unless ``overwrite``)
+    that is replaced whole when the evaluation is done. Model folders run on ``backend``
+    (:class:`~tagbert.inference.embedding.Embedder`: ONNX Runtime where the graph is exact, else torch)."""
     unknown = [s for s in suites if s not in SUITES]
     if unknown:
         raise InputError(f"unknown suite {unknown[0]!r}; choose from {', '.join(SUITES)}")
+    out = check_replaceable(out_dir, "eval", overwrite=overwrite)  # before any work
     run = Path(run_dir)
     matcher = run_matcher(run)
     data = load_run(run, matcher)
@@ -37,8 +40,19 @@ def run_eval(model_specs: list[str], out_dir: str | Path, run_dir: str | Path = 
     models: list[EvalModel] = resolve_models(model_specs, vocabulary_tagsets=real, common_tagsets=synthetic,
                                              run_dir=run, seed=seed, progress=progress, matcher=matcher,
                                              backend=backend)
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    with atomic_path(out, is_dir=True, kind="eval", overwrite=overwrite) as tmp:
+        metrics = _evaluate(models, data, matcher, run, tmp, suites=suites, max_bases=max_bases, seed=seed, k=k,
+                            panel=panel, progress=progress)
+        metrics["figures"] = [str(out / Path(f).relative_to(tmp)) for f in metrics["figures"]]  # where they end up
+        write_text(tmp / "metrics.json", json.dumps(metrics, indent=2, ensure_ascii=False) + "\n")
+        write_text(tmp / "report.md", render_report(metrics))
+    metrics["report"] = str(out / "report.md")
+    return metrics
+
+
+def _evaluate(models: list[EvalModel], data, matcher, run: Path, out: Path, *, suites, max_bases: int, seed: int,
+              k: int, panel, progress: bool) -> dict:
+    """The metrics of every model on every suite (figures written to ``out``)."""
     rng = random.Random(seed)
     full, data = data, real_part(data, matcher)  # the suites read real OSM data; per source: generalisation
     with_relevant = [t for t in data.tagsets if len(matcher.relevant_subset(t))]   # as the pairs do
@@ -59,16 +73,12 @@ def run_eval(model_specs: list[str], out_dir: str | Path, run_dir: str | Path = 
     results = _run_suites(models, evaluators, progress)
     names = [m.name for m in models]
     retrieval = built.get("retrieval")
-    metrics = {"run": str(run), "models": names, "suites": list(suites), "seed": seed,
-               "counts": {"tagsets": len(data.tagsets), "heldout_tagsets": len(data.heldout),
-                          "sensitivity_bases_all": len(all_bases),
-                          "retrieval_corpus": len(retrieval.corpus.docs) if retrieval else 0},
-               "results": results, "tables": tables(results, names, evaluators),
-               "figures": [f for ev in built.values() for f in ev.files]}
-    write_text(out / "metrics.json", json.dumps(metrics, indent=2, ensure_ascii=False) + "\n")
-    write_text(out / "report.md", render_report(metrics))
-    metrics["report"] = str(out / "report.md")
-    return metrics
+    return {"run": str(run), "models": names, "suites": list(suites), "seed": seed,
+            "counts": {"tagsets": len(data.tagsets), "heldout_tagsets": len(data.heldout),
+                       "sensitivity_bases_all": len(all_bases),
+                       "retrieval_corpus": len(retrieval.corpus.docs) if retrieval else 0},
+            "results": results, "tables": tables(results, names, evaluators),
+            "figures": [f for ev in built.values() for f in ev.files]}
 
 
 def _run_suites(models: list[EvalModel], evaluators: list[Evaluator], progress: bool) -> dict[str, dict]:
