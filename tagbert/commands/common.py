@@ -36,5 +36,16 @@ def at_least(value: int, low: int, flag: str) -> None:
 
 
 def check_threads(args) -> None:
-    if args.threads is not None:
-        at_least(args.threads, 1, "--threads")
+    """``--threads`` is at least 1 and at most the cores this process may run on, where more only
+    crowd the machine (100,000 DuckDB threads kept the load at 3,500 for minutes): cut, with a note."""
+    import os
+    import sys
+
+    if args.threads is None:
+        return
+    at_least(args.threads, 1, "--threads")
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+    if args.threads > cores:
+        print(f"tagbert {args.command}: note: --threads {args.threads} is more than the {cores} CPU "
+              f"core{'s' if cores != 1 else ''} here; using {cores}", file=sys.stderr)
+        args.threads = cores
