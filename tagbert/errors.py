@@ -34,6 +34,19 @@ class ResourceError(TagbertError):
     """A limit the user can raise (DuckDB's memory limit) was too small for the work."""
 
 
+def shown(value, limit: int = 80) -> str:
+    """``repr(value)`` for an error line, cut to about ``limit`` characters; a nested value is
+    never expanded whole (reprlib stops after a few items and levels)."""
+    import reprlib
+
+    r = reprlib.Repr()
+    r.maxstring = r.maxother = r.maxlong = limit
+    r.maxlist = r.maxtuple = r.maxdict = r.maxset = r.maxfrozenset = r.maxdeque = r.maxarray = 6
+    r.maxlevel = 3
+    text = r.repr(value)
+    return text if len(text) <= limit else text[:limit - 3] + "..."
+
+
 def error_line(e: BaseException) -> str:
     """One line for an error a user can fix: a TagbertError's message; for an OSError the path
     and the reason (``X: permission denied``), never a multi-line library text."""

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import typing
 
-from ..errors import ConfigError
+from ..errors import ConfigError, shown
 
 
 # -- value rules ----------------------------------------------------------------------------------
@@ -34,4 +34,4 @@ class Checked:
         for key, (ok, rule) in self.rules.items():
             value = getattr(self, key)
             if not ok(value):
-                raise ConfigError(f"{self.section}.{key}: {rule}, got {value!r}")
+                raise ConfigError(f"{self.section}.{key}: {rule}, got {shown(value)}")

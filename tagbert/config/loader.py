@@ -12,13 +12,34 @@ from typing import Any, TypeVar
 
 import yaml
 
-from ..errors import ConfigError
+from ..errors import ConfigError, shown
 from .run import RunConfig
 
 T = TypeVar("T")
 
 
 # -- loading --------------------------------------------------------------------------------------
+class _AliasFound(yaml.YAMLError):
+    def __init__(self, anchor: str, line: int):
+        super().__init__(f"alias *{anchor} on line {line}")
+        self.anchor, self.line = anchor, line
+
+
+class _NoAliasLoader(yaml.SafeLoader):
+    """``yaml.safe_load`` without aliases: ``*name`` repeats a value by reference, so nine levels
+    of nine aliases are a 500-byte config of 387 million strings. No shipped config uses them."""
+
+    def compose_node(self, parent, index):
+        if self.check_event(yaml.AliasEvent):
+            event = self.peek_event()
+            raise _AliasFound(event.anchor, event.start_mark.line + 1)
+        return super().compose_node(parent, index)
+
+
+def _safe_load(text: str):
+    return yaml.load(text, Loader=_NoAliasLoader)  # noqa: S506  (a SafeLoader subclass)
+
+
 def _type_name(tp: Any) -> str:
     return getattr(tp, "__name__", None) or str(tp).replace("typing.", "")
 
@@ -36,7 +57,7 @@ def _coerce(value: Any, tp: Any, path: str) -> Any:
                 return _coerce(value, arg, path)
             except ConfigError:
                 pass
-        raise ConfigError(f"{path}: expected {_type_name(tp)}, got {value!r}")
+        raise ConfigError(f"{path}: expected {_type_name(tp)}, got {shown(value)}")
     if dataclasses.is_dataclass(tp):
         if not isinstance(value, dict):
             raise ConfigError(f"{path or 'config'}: expected a mapping, got {type(value).__name__}")
@@ -44,28 +65,28 @@ def _coerce(value: Any, tp: Any, path: str) -> Any:
     if origin is list:
         (item_tp,) = typing.get_args(tp)
         if not isinstance(value, list):
-            raise ConfigError(f"{path}: expected a list, got {value!r}")
+            raise ConfigError(f"{path}: expected a list, got {shown(value)}")
         return [_coerce(v, item_tp, f"{path}[{i}]") for i, v in enumerate(value)]
     if origin is dict:
         key_tp, item_tp = typing.get_args(tp)
         if not isinstance(value, dict):
-            raise ConfigError(f"{path}: expected a mapping, got {value!r}")
+            raise ConfigError(f"{path}: expected a mapping, got {shown(value)}")
         return {_coerce(k, key_tp, path): _coerce(v, item_tp, f"{path}.{k}") for k, v in value.items()}
     if tp is bool:
         if not isinstance(value, bool):
-            raise ConfigError(f"{path}: expected true/false, got {value!r}")
+            raise ConfigError(f"{path}: expected true/false, got {shown(value)}")
         return value
     if tp is int:
         if isinstance(value, bool) or not isinstance(value, int):
-            raise ConfigError(f"{path}: expected an integer, got {value!r}")
+            raise ConfigError(f"{path}: expected an integer, got {shown(value)}")
         return value
     if tp is float:
         if isinstance(value, bool) or not isinstance(value, int | float):
-            raise ConfigError(f"{path}: expected a number, got {value!r}")
+            raise ConfigError(f"{path}: expected a number, got {shown(value)}")
         return float(value)
     if tp is str:
         if not isinstance(value, str):
-            raise ConfigError(f"{path}: expected a string, got {value!r}")
+            raise ConfigError(f"{path}: expected a string, got {shown(value)}")
         return value
     raise ConfigError(f"{path}: unsupported config type {tp}")  # pragma: no cover
 
@@ -91,20 +112,23 @@ def apply_overrides(data: dict, overrides: list[str]) -> dict:
     """Apply ``section.key=value`` strings (value parsed as YAML) to a plain config dict."""
     for item in overrides or []:
         if "=" not in item:
-            raise ConfigError(f"override {item!r} must look like section.key=value")
+            raise ConfigError(f"override {shown(item)} must look like section.key=value")
         dotted, raw = item.split("=", 1)
         try:
-            value = yaml.safe_load(raw) if raw.strip() else ""
+            value = _safe_load(raw) if raw.strip() else ""
+        except _AliasFound as e:
+            raise ConfigError(f"--set {shown(dotted.strip(), 60)}: YAML aliases are not allowed "
+                              f"(*{shown(e.anchor, 40)}); write the value out") from None
         except yaml.YAMLError:
             value = raw
         node = data
         keys = dotted.strip().split(".")
         if not all(k.strip() for k in keys):
-            raise ConfigError(f"override {item!r}: empty key (it must look like section.key=value)")
+            raise ConfigError(f"override {shown(item)}: empty key (it must look like section.key=value)")
         for k in keys[:-1]:
             node = node.setdefault(k, {})
             if not isinstance(node, dict):
-                raise ConfigError(f"override {item!r}: {k} is not a section")
+                raise ConfigError(f"override {shown(item)}: {k} is not a section")
         node[keys[-1]] = value
     return data
 
@@ -161,7 +185,10 @@ def _read_yaml(p: Path) -> dict:
     except UnicodeDecodeError as e:
         raise ConfigError(f"{p}: not a YAML text file (invalid UTF-8 at byte {e.start})") from None
     try:
-        data = yaml.safe_load(text)
+        data = _safe_load(text)
+    except _AliasFound as e:
+        raise ConfigError(f"{p}: YAML aliases are not allowed in a config (*{shown(e.anchor, 40)} on line "
+                          f"{e.line}); write the value out") from None
     except yaml.YAMLError as e:
         raise ConfigError(f"{p}: not valid YAML ({str(e).splitlines()[0]})") from None
     if data is None:

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from ..errors import ConfigError
+from ..errors import ConfigError, shown
 from .checked import AT_LEAST_0, AT_LEAST_1, FRACTION, FRACTION_BELOW_1, POSITIVE, Checked, one_of
 
 MIN_VOCAB_SIZE = 55
@@ -224,7 +224,7 @@ class DataConfig(Checked):
     def __post_init__(self) -> None:
         super().__post_init__()
         if not isinstance(self.family_weights, dict):
-            raise ConfigError(f"data.family_weights must be a mapping of family to weight, got {self.family_weights!r}")
+            raise ConfigError(f"data.family_weights must be a mapping of family to weight, got {shown(self.family_weights)}")
         if self.heldout_families or self.family_weights:
             from ..relevance import family_names
 
@@ -237,4 +237,4 @@ class DataConfig(Checked):
                                       f"(known: {', '.join(sorted(known))})")
         for f, w in self.family_weights.items():
             if isinstance(w, bool) or not isinstance(w, (int, float)) or w < 0:
-                raise ConfigError(f"data.family_weights.{f} must be a number >= 0, got {w!r}")
+                raise ConfigError(f"data.family_weights.{f} must be a number >= 0, got {shown(w)}")
