@@ -33,10 +33,20 @@ def _terminated(signum, frame):
 
 
 def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    try:
+        return _main(argv)
+    except KeyboardInterrupt:  # anywhere: while parsing, importing or working
+        command = next((a for a in argv if not a.startswith("-")), None)
+        print(f"tagbert{' ' + command if command else ''}: interrupted", file=sys.stderr)
+        return 130
+
+
+def _main(argv: list[str]) -> int:
     import signal
     import threading
 
-    argv = sys.argv[1:] if argv is None else list(argv)
+    _paths_to_stdout()
     if argv[:1] == ["pretrain"]:
         from .pretrain import main as pretrain_main
 
@@ -50,6 +60,16 @@ def main(argv: list[str] | None = None) -> int:
     finally:
         if old is not None:
             signal.signal(signal.SIGTERM, old)
+
+
+def _paths_to_stdout() -> None:
+    """A path that is not valid UTF-8 is printed as its own bytes (as ``ls`` does), not a crash."""
+    reconfigure = getattr(sys.stdout, "reconfigure", None)
+    if reconfigure is not None and getattr(sys.stdout, "errors", None) == "strict":
+        try:
+            reconfigure(errors="surrogateescape")
+        except (ValueError, OSError):
+            pass
 
 
 def _run(args) -> int:
@@ -72,6 +92,11 @@ def _run(args) -> int:
             raise
         print(f"tagbert {args.command}: error: {error_line(e)}", file=sys.stderr)
         return 2
+    except RuntimeError as e:
+        if not isinstance(e.__cause__, KeyboardInterrupt):  # a library's "Query interrupted" (DuckDB)
+            raise
+        print(f"tagbert {args.command}: interrupted", file=sys.stderr)
+        return 130
     except KeyboardInterrupt:
         print(f"tagbert {args.command}: interrupted", file=sys.stderr)
         return 130

@@ -132,6 +132,12 @@ def session(*, threads: int | None = None, memory_limit: str = DEFAULT_MEMORY_LI
             if ext is not None:
                 con.execute(f"LOAD {sql_string(ext)}")
             yield con
+        except duckdb.InterruptException:
+            raise KeyboardInterrupt from None  # Ctrl-C: the command's "interrupted", exit 130
+        except RuntimeError as e:
+            if isinstance(e.__cause__, KeyboardInterrupt):  # Ctrl-C in a query: "Query interrupted"
+                raise KeyboardInterrupt from None
+            raise
         except duckdb.OutOfMemoryException as e:
             more = " or fewer --threads" if threads_option else ""
             raise ResourceError(f"DuckDB ran out of memory under memory_limit={memory_limit}, "
