@@ -69,7 +69,7 @@ def test_graph_is_built_once_per_set_of_weights(untrained_model, tmp_path, monke
     enc = TagEncoder.from_pretrained(folder, freeze=False)  # new weights in the same folder
     with torch.no_grad():
         enc.bert.embeddings.word_embeddings.weight.mul_(1.5)
-    enc.save_pretrained(folder)
+    enc.save_pretrained(folder, overwrite=True)  # the fixture's folder: sentence-transformers wrote it, no marker
     again = Embedder(folder)
     assert built == [folder] and again.model.graph != first.model.graph
     torch_vec = Embedder(folder, backend="torch").embed(["highway=primary"])

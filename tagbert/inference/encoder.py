@@ -109,13 +109,14 @@ class TagEncoder(nn.Module):
             out = self.bert(input_ids=input_ids, attention_mask=attention_mask)
         return out.last_hidden_state[:, 0]
 
-    def save_pretrained(self, path: str | Path) -> Path:
+    def save_pretrained(self, path: str | Path, *, overwrite: bool = False) -> Path:
         """Write a sentence-transformers folder (safetensors), atomically, in the layout that
-        SDTagNet's environment loads too (:mod:`tagbert.inference.portable`)."""
+        SDTagNet's environment loads too (:mod:`tagbert.inference.portable`). An existing folder
+        is replaced only when it is a tagbert model folder (its marker), empty, or ``overwrite``."""
         from ..files.atomic import atomic_path
         from .portable import write_portable
 
-        with atomic_path(path, is_dir=True, kind="model") as tmp:
+        with atomic_path(path, is_dir=True, kind="model", overwrite=overwrite) as tmp:
             self.st.save(str(tmp), create_model_card=False, safe_serialization=True)
             write_portable(tmp, max_seq_length=self.max_length)
         return Path(path)
