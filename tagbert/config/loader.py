@@ -118,7 +118,7 @@ def apply_overrides(data: dict, overrides: list[str]) -> dict:
             value = _safe_load(raw) if raw.strip() else ""
         except _AliasFound as e:
             raise ConfigError(f"--set {shown(dotted.strip(), 60)}: YAML aliases are not allowed "
-                              f"(*{shown(e.anchor, 40)}); write the value out") from None
+                              f"(*{e.anchor[:40]}); write the value out") from None
         except yaml.YAMLError:
             value = raw
         node = data
@@ -187,7 +187,7 @@ def _read_yaml(p: Path) -> dict:
     try:
         data = _safe_load(text)
     except _AliasFound as e:
-        raise ConfigError(f"{p}: YAML aliases are not allowed in a config (*{shown(e.anchor, 40)} on line "
+        raise ConfigError(f"{p}: YAML aliases are not allowed in a config (*{e.anchor[:40]} on line "
                           f"{e.line}); write the value out") from None
     except yaml.YAMLError as e:
         raise ConfigError(f"{p}: not valid YAML ({str(e).splitlines()[0]})") from None
