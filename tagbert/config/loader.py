@@ -117,7 +117,7 @@ def apply_overrides(data: dict, overrides: list[str]) -> dict:
         try:
             value = _safe_load(raw) if raw.strip() else ""
         except _AliasFound as e:
-            raise ConfigError(f"--set {shown(dotted.strip(), 60)}: YAML aliases are not allowed "
+            raise ConfigError(f"--set {dotted.strip()[:60]}: YAML aliases are not allowed "
                               f"(*{e.anchor[:40]}); write the value out") from None
         except yaml.YAMLError:
             value = raw
