@@ -27,7 +27,7 @@ class _AliasFound(yaml.YAMLError):
 
 class _NoAliasLoader(yaml.SafeLoader):
     """``yaml.safe_load`` without aliases: ``*name`` repeats a value by reference, so nine levels
-    of nine aliases are a 500-byte config of 387 million strings. No shipped config uses them."""
+    of nine aliases are a 530-byte config of 387 million strings. No shipped config uses them."""
 
     def compose_node(self, parent, index):
         if self.check_event(yaml.AliasEvent):
