@@ -17,7 +17,7 @@ def register(subparsers) -> None:
     p.add_argument("--run", default="runs/quickstart", help="run folder with tagsets.parquet and pairs/")
     p.add_argument("--suites", default=None,
                    help="comma-separated subset of sensitivity,retrieval,neighbors,linear_probes,"
-                        "generalisation,class_separation,poi_retrieval,figures")
+                        "generalisation,class_separation,poi_retrieval,value_identification,rank_invariance,figures")
     p.add_argument("--max-bases", type=int, default=3000, help="run tagsets sampled as bases for the edit probes")
     p.add_argument("--k", type=int, default=10, help="neighbors / retrieval cut-off")
     p.add_argument("--panel", default=None, help="heat-map panel file (default tagbert/resources/panels/heatmap.txt)")

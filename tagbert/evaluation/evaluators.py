@@ -29,6 +29,10 @@ Suites (in order of importance):
   ``amenity``, ``cuisine`` ...) with 1-10 generated irrelevant tags; queries retrieve the tagsets with
   the same relevant tags among at least 5,000; MRR@10 and recall@10 per bucket of the query's
   irrelevant-tag count (:mod:`tagbert.evaluation.poi_retrieval`).
+* ``value_identification`` and ``rank_invariance``: ranks, not absolute cosines (issue 37): is a
+  tagset with irrelevant tags nearest its own class value, and is an irrelevant edit nearer its
+  base than the base's meaningful edits and class siblings (:mod:`tagbert.evaluation.value_identification`,
+  :mod:`tagbert.evaluation.rank_invariance`).
 * ``figures``: cosine heat map on a fixed panel, 2-D PCA by primary key, training loss curve
   (:mod:`tagbert.evaluation.figures`).
 
@@ -53,7 +57,7 @@ from .retrieval import build_retrieval, retrieval_scores
 from .sensitivity import build_edits, sensitivity_scores
 
 SUITES = ("sensitivity", "retrieval", "neighbors", "linear_probes", "generalisation", "class_separation",
-          "poi_retrieval", "figures")
+          "poi_retrieval", "value_identification", "rank_invariance", "figures")
 Row = tuple[str, str, float, str]   # (table title, row label, value, the table's note)
 
 

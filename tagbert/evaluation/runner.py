@@ -18,7 +18,9 @@ from .evaluators import (SUITES, ClassSeparation, Evaluator, Figures, Generalisa
                          PoiRetrieval, Retrieval, Sensitivity)
 from .figures import read_panel, slugs_for
 from ..inference.specs import CachedEmbed, EvalModel, resolve_models
+from .rank_invariance import RankInvariance
 from .report import render_report, tables
+from .value_identification import ValueIdentification
 
 
 def run_eval(model_specs: list[str], out_dir: str | Path, run_dir: str | Path = "runs/quickstart", *,
@@ -66,6 +68,8 @@ def _evaluate(models: list[EvalModel], data, matcher, run: Path, out: Path, *, s
         "generalisation": lambda: Generalisation(run, full, matcher, seed=seed, max_bases=min(max_bases, 1500)),
         "class_separation": ClassSeparation,
         "poi_retrieval": lambda: PoiRetrieval(run, matcher, seed=seed, k=k),
+        "value_identification": lambda: ValueIdentification(run, full, matcher, seed=seed),
+        "rank_invariance": lambda: RankInvariance(run, full, matcher, seed=seed),
         "figures": lambda: Figures(read_panel(panel), data.tagsets, out, slugs_for([m.name for m in models])),
     }
     built: dict[str, Evaluator] = {s: make[s]() for s in dict.fromkeys(suites)}
