@@ -104,8 +104,19 @@ def from_dict(cls: type[T], data: dict, path: str = "") -> T:
     return cls(**kwargs)
 
 
+# fields left out of a saved config while at their default, so that a run without them writes
+# the bytes it wrote before they existed (the issue 37 levers)
+OMITTED_AT_DEFAULT = {"train": {"init_from": "", "init_hinge": 0.0, "bare_values": 0, "bare_values_weight": 1.0}}
+
+
 def to_dict(cfg: Any) -> dict:
-    return dataclasses.asdict(cfg)
+    out = dataclasses.asdict(cfg)
+    for section, fields in OMITTED_AT_DEFAULT.items():
+        node = out.get(section)
+        for name, default in fields.items():
+            if isinstance(node, dict) and node.get(name, default) == default:
+                node.pop(name, None)
+    return out
 
 
 def apply_overrides(data: dict, overrides: list[str]) -> dict:

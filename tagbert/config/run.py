@@ -53,7 +53,8 @@ class TrainConfig(Checked):
              "weight_decay": AT_LEAST_0, "scale": POSITIVE, "eval_steps": AT_LEAST_1,
              "eval_pairs": ALL_OR_AT_LEAST_1, "eval_triplets": ALL_OR_AT_LEAST_1, "save_steps": AT_LEAST_1, "save_total_limit": AT_LEAST_1,
              "logging_steps": AT_LEAST_1, "num_workers": AT_LEAST_0, "class_batches": FRACTION,
-             "mixed_precision": one_of("no", "fp16", "bf16")}
+             "mixed_precision": one_of("no", "fp16", "bf16"), "init_hinge": AT_LEAST_0,
+             "bare_values": AT_LEAST_0, "bare_values_weight": AT_LEAST_0}
 
     loss: str = "cached"
     """``cached`` (GradCache: memory set by mini_batch_size) or ``plain`` MNRL, each anchor ->
@@ -97,6 +98,18 @@ class TrainConfig(Checked):
     mixed_precision: str = "no"
     """``no``, ``fp16`` (the paper's) or ``bf16``: autocast on a GPU. A CPU run always trains in
     float32 and says so (CPU autocast is slower than float32 for a model this small)."""
+    # -- issue 37 levers, each off by default and left out of saved configs while off
+    init_from: str = ""
+    """Start from this model folder (or ``tagbert-base``) with its own tokenizer, not a random
+    model of the run's (``model.*`` must describe it: max_seq_length is read from there)."""
+    init_hinge: float = 0.0
+    """With init_from: weight of mean relu(cos_frozen(a, p) - cos(a, p)), which keeps each
+    (anchor, positive) cosine at least as high as the starting model's."""
+    bare_values: int = 0
+    """Bare class tagsets per step in a side term (values of one class key drawn uniformly,
+    positives with generated irrelevant tags, contrasted against each other)."""
+    bare_values_weight: float = 1.0
+    """Weight of the bare-value side term in the loss."""
 
 
 @dataclass

@@ -25,11 +25,21 @@ from .model_card import write_model_card
 from .run_outputs import check_outputs, mark_outputs
 
 
-def build_loss(model, cfg: RunConfig, world_size: int):
+def build_loss(model, cfg: RunConfig, world_size: int, run: RunFolder | None = None):
     from .loss import CachedGroupMaskedMNRL, GroupMaskedMNRL
+    from .warm_start import levers_on
 
     t = cfg.train
     gather, symmetric = world_size > 1, t.loss.endswith("symmetric")
+    if levers_on(t):   # issue 37's side terms (tagbert/training/warm_start.py)
+        from .bare_values import bare_value_batches
+        from .warm_start import LeveredCachedLoss
+
+        if not t.loss.startswith("cached"):
+            raise InputError("train.init_hinge and train.bare_values need a cached loss (train.loss: cached...)")
+        return LeveredCachedLoss(model, hinge=t.init_hinge, bare=bare_value_batches(cfg, run.root),
+                                 bare_weight=t.bare_values_weight, scale=t.scale, mini_batch_size=t.mini_batch_size,
+                                 gather_across_devices=gather, symmetric=symmetric)
     if t.loss.startswith("cached"):
         return CachedGroupMaskedMNRL(model, scale=t.scale, mini_batch_size=t.mini_batch_size,
                                      gather_across_devices=gather, symmetric=symmetric)
@@ -152,6 +162,10 @@ def _initial_model(cfg: RunConfig, run: RunFolder, world: int, is_main: bool, st
     from ..inference.model import build_model, model_from_folder, save_initial_model
 
     torch.manual_seed(cfg.train.seed)
+    if cfg.train.init_from:   # a warm start keeps the model's own tokenizer (tagbert/training/warm_start.py)
+        from .warm_start import initial_model_from
+
+        return initial_model_from(cfg.train.init_from, cfg.model.max_seq_length)
     if world == 1:
         return build_model(run.tokenizer, cfg.model, seed=cfg.train.seed)
     init_dir = run.root / "init"
@@ -200,7 +214,7 @@ def build_trainer(cfg: RunConfig, run: RunFolder, *, world: int = 1, is_main: bo
         trainer_cls = with_class_batches(SentenceTransformerTrainer, cfg.train.class_batches)
     trainer = trainer_cls(model=model, args=args, train_dataset=train_ds, eval_dataset=val_ds,
                           evaluator=_evaluator(run, cfg) if val_ds is not None else None,
-                          loss=build_loss(model, cfg, world), callbacks=list(callbacks))
+                          loss=build_loss(model, cfg, world, run), callbacks=list(callbacks))
     return trainer, model, val_ds is not None
 
 

@@ -1,0 +1,142 @@
+"""Issue 37's training levers (tagbert/training/warm_start.py, bare_values.py): off by default and
+absent from saved configs while off; the bare-value batches hold what they promise; the hinge is
+zero at the start and adds exactly its term; a warm start keeps the starting model's tokenizer."""
+import json
+
+import pytest
+import torch
+import yaml
+
+from tagbert.config import load_config, save_config
+from tagbert.errors import ConfigError
+from tagbert.relevance import KeyMatcher, class_keys
+from tagbert.tags import parse
+from tagbert.training.bare_values import BareValueBatches, trained_class_values
+
+M = KeyMatcher.default()
+LEVERS = ("init_from", "init_hinge", "bare_values", "bare_values_weight")
+
+
+def test_levers_are_off_and_left_out_of_saved_configs(tmp_path):
+    cfg = load_config("configs/base.yaml")
+    assert cfg.train.init_from == "" and cfg.train.init_hinge == 0 and cfg.train.bare_values == 0
+    save_config(cfg, tmp_path / "c.yaml")
+    saved = yaml.safe_load((tmp_path / "c.yaml").read_text())
+    assert not set(LEVERS) & set(saved["train"])
+    on = load_config("configs/base.yaml", ["train.init_from=tagbert-base", "train.init_hinge=0.5",
+                                           "train.bare_values=48"])
+    save_config(on, tmp_path / "on.yaml")
+    back = load_config(tmp_path / "on.yaml")
+    assert (back.train.init_from, back.train.init_hinge, back.train.bare_values) == ("tagbert-base", 0.5, 48)
+    with pytest.raises(ConfigError):
+        load_config(None, ["train.bare_values=-1"])
+
+
+def test_bare_value_batches_draw_one_key_uniformly_without_held_out_data():
+    cfg = load_config("configs/base.yaml")
+    values = trained_class_values(cfg, M)
+    assert set(values) == set(class_keys()) and sum(map(len, values.values())) > 500
+    from tagbert.synth.presets import heldout_presets, load_presets
+
+    presets = load_presets()
+    held = heldout_presets(presets, cfg.data.heldout_presets, cfg.data.seed)
+    only_held = {(k, v) for p in presets if p.id in held and len(p.tags) == 1 for k, v in p.tags.items()}
+    seen = {(k, v) for p in presets if p.id not in held for k, v in p.tags.items()}
+    fields = {(f.key, o) for p in presets if p.id not in held for f in p.fields + p.more_fields for o in f.options}
+    assert not {(k, v) for k, vs in values.items() for v in vs} & (only_held - seen - fields)
+    batches = BareValueBatches(cfg, M, 48, seed=0, values=values)
+    keys, drawn = set(), []
+    for _ in range(120):
+        anchors, positives = batches.draw()
+        a = [parse(t) for t in anchors]
+        key = max((k for k in class_keys() if all(k in ts for ts in a)), key=lambda k: len({ts[k] for ts in a}))
+        keys.add(key)
+        assert len({ts[key] for ts in a}) == len(a) == min(48, len(values[key]))
+        for ts, pos in zip(a, positives):
+            p = parse(pos)
+            assert M.relevant_subset(p) == ts and 1 <= len(M.irrelevant_subset(p)) <= 5
+            assert not any(k.startswith(("gnis:", "naptan:", "fhrs:", "canvec:")) for k in p)  # withheld families
+        drawn += [ts[key] for ts in a if key == "shop"]
+    assert len(keys) > 10 and len(set(drawn)) > 48   # rare shop values come up too
+
+
+@pytest.fixture(scope="module")
+def batch(untrained_model):
+    from tagbert.inference.model import load_model
+
+    model = load_model(untrained_model)
+    texts = ["shop=bakery;name=A", "shop=bakery", "amenity=cafe;phone=1", "amenity=cafe", "highway=primary;lanes=2",
+             "highway=primary", "landuse=grass;source=x", "landuse=grass"]
+    feats = [model.tokenize(texts[0::2]), model.tokenize(texts[1::2])]
+    return model, feats, torch.tensor([[0], [1], [2], [3]])
+
+
+def _loss_and_grads(loss_fn, model, feats, labels):
+    model.zero_grad()
+    loss = loss_fn([dict(f) for f in feats], labels)
+    loss.backward()
+    return float(loss.detach()), [p.grad.clone() for p in model.parameters() if p.grad is not None]
+
+
+def test_the_hinge_is_zero_at_the_start_and_adds_its_term_after(batch):
+    from tagbert.training.loss import CachedGroupMaskedMNRL
+    from tagbert.training.warm_start import LeveredCachedLoss
+
+    model, feats, labels = batch
+    plain = CachedGroupMaskedMNRL(model, scale=10.0, mini_batch_size=2, symmetric=True)
+    hinged = LeveredCachedLoss(model, hinge=1.0, scale=10.0, mini_batch_size=2, symmetric=True)
+    l0, g0 = _loss_and_grads(plain, model, feats, labels)
+    l1, g1 = _loss_and_grads(hinged, model, feats, labels)
+    assert l1 == pytest.approx(l0, abs=1e-6) and hinged.last_terms["init_hinge"] == pytest.approx(0.0, abs=1e-6)
+    assert all(torch.allclose(a, b, atol=1e-6) for a, b in zip(g0, g1))
+    with torch.no_grad():   # move the model away from its frozen copy
+        for p in model.parameters():
+            p.add_(torch.randn_like(p) * 0.05)
+    l0, g0 = _loss_and_grads(plain, model, feats, labels)
+    l1, g1 = _loss_and_grads(hinged, model, feats, labels)
+    with torch.no_grad():
+        emb = [model(dict(f))["sentence_embedding"] for f in feats]
+        frozen = [hinged._frozen[0](dict(f))["sentence_embedding"] for f in feats]
+        want = torch.relu(torch.cosine_similarity(*frozen) - 1e-4 - torch.cosine_similarity(*emb)).mean()
+    assert float(want) > 0 and l1 - l0 == pytest.approx(float(want), rel=1e-4, abs=1e-6)
+    assert any(not torch.allclose(a, b) for a, b in zip(g0, g1))
+
+
+def test_the_bare_value_term_is_added_while_training_only(batch):
+    from tagbert.training.warm_start import LeveredCachedLoss
+
+    model, feats, labels = batch
+    cfg = load_config("configs/tiny.yaml", ["data.heldout_families=[uk]"])
+    bare = BareValueBatches(cfg, M, 8, seed=0, values={"shop": ["bakery", "books", "florist", "kiosk"],
+                                                        "amenity": ["cafe", "bar", "pub"]})
+    lev = LeveredCachedLoss(model, bare=bare, bare_weight=0.5, scale=10.0, mini_batch_size=2, symmetric=True)
+    from tagbert.training.loss import CachedGroupMaskedMNRL
+    plain = CachedGroupMaskedMNRL(model, scale=10.0, mini_batch_size=2, symmetric=True)
+    l0, _ = _loss_and_grads(plain, model, feats, labels)
+    l1, _ = _loss_and_grads(lev, model, feats, labels)
+    assert l1 - l0 == pytest.approx(0.5 * lev.last_terms["bare_values"], rel=1e-4) and lev.last_terms["bare_values"] > 0
+    with torch.no_grad():
+        assert float(lev([dict(f) for f in feats], labels)) == pytest.approx(float(plain([dict(f) for f in feats], labels)))
+
+
+def test_a_warm_start_trains_from_the_model_and_keeps_its_tokenizer(untrained_model, tmp_path):
+    from safetensors.torch import load_file
+
+    from tagbert.data.prepare import prepare
+    from tagbert.training.trainer import pretrain
+
+    run = tmp_path / "run"
+    over = [f"data.out_dir={run}", "data.synthetic_tagsets=300", "data.heldout_presets=0.1",
+            "train.max_steps=3", "train.eval_steps=100", "train.save_steps=100", "train.batch_size=16",
+            "train.mini_batch_size=8", f"train.init_from={untrained_model}", "train.init_hinge=0.5",
+            "train.bare_values=6", "model.max_seq_length=32"]
+    cfg = load_config("configs/tiny.yaml", over)
+    prepare(cfg, progress=False)
+    out = pretrain(cfg, progress=False)
+    assert json.loads((out / "tokenizer.json").read_text())["model"]["vocab"] == \
+        json.loads((untrained_model / "tokenizer.json").read_text())["model"]["vocab"]
+    assert json.loads((out / "tokenizer.json").read_text())["model"]["vocab"] != \
+        json.loads((run / "tokenizer" / "tokenizer.json").read_text())["model"]["vocab"]
+    before, after = load_file(untrained_model / "model.safetensors"), load_file(out / "model.safetensors")
+    assert before.keys() == after.keys() and any(not torch.equal(before[k], after[k]) for k in before)
+    assert yaml.safe_load((out / "pretrain_config.yaml").read_text())["train"]["init_from"] == str(untrained_model)
