@@ -14,7 +14,8 @@ from tagbert.tags import parse
 from tagbert.training.bare_values import BareValueBatches, trained_class_values
 
 M = KeyMatcher.default()
-LEVERS = ("init_from", "init_hinge", "bare_values", "bare_values_weight")
+LEVERS = ("init_from", "init_hinge", "bare_values", "bare_values_weight", "key_memory", "key_memory_weight",
+          "key_memory_start")
 
 
 def test_levers_are_off_and_left_out_of_saved_configs(tmp_path):
@@ -140,3 +141,52 @@ def test_a_warm_start_trains_from_the_model_and_keeps_its_tokenizer(untrained_mo
     before, after = load_file(untrained_model / "model.safetensors"), load_file(out / "model.safetensors")
     assert before.keys() == after.keys() and any(not torch.equal(before[k], after[k]) for k in before)
     assert yaml.safe_load((out / "pretrain_config.yaml").read_text())["train"]["init_from"] == str(untrained_model)
+
+
+def test_the_key_memory_contrasts_other_values_of_a_key_outside_the_group():
+    from tagbert.training.key_memory import KeyMemory, class_tags_of
+
+    assert class_tags_of("amenity= restaurant ; cuisine= coffee _ shop ; name= x", frozenset({"amenity", "cuisine"})) \
+        == [("amenity", "restaurant"), ("cuisine", "coffee_shop")]
+    mem = KeyMemory(size=3, weight=2.0, start=1, scale=10.0, keys={"shop"})
+    e = torch.nn.functional.normalize(torch.randn(4, 8), dim=-1)
+    mem.push(e, [[("shop", "bakery")], [("shop", "books")], [("shop", "bakery")], [("shop", "kiosk")]],
+             torch.tensor([1, 2, 3, 4]))
+    assert mem.values["shop"] == ["books", "bakery", "kiosk"] and mem.groups["shop"].tolist() == [2, 3, 4]
+    a, p = torch.randn(2, 8), torch.randn(2, 8)
+    rows = [[("shop", "kiosk")], [("shop", "florist")]]
+    mem.steps = 0
+    assert mem.term(a, p, rows, torch.tensor([2, 9])) is None   # before its start
+    mem.steps = 1
+    got = mem.term(a, p, rows, torch.tensor([2, 9]))
+    an, pn = torch.nn.functional.normalize(a, dim=-1), torch.nn.functional.normalize(p, dim=-1)
+    # row 0 (kiosk, group 2): books is its own group, kiosk its own value: only bakery is a negative
+    want0 = torch.nn.functional.cross_entropy(10 * torch.stack([an[0] @ pn[0], mem.emb["shop"][1] @ an[0]])[None],
+                                               torch.tensor([0]))
+    want1 = torch.nn.functional.cross_entropy(10 * torch.cat([(an[1] @ pn[1])[None], mem.emb["shop"] @ an[1]])[None],
+                                               torch.tensor([0]))
+    assert float(got) == pytest.approx(float(2.0 * (want0 + want1) / 2), rel=1e-5)
+    assert mem.term(a, p, [[("shop", "books")]], torch.tensor([2])) is not None
+    assert mem.term(a[:1], p[:1], [[("shop", "bakery")]], torch.tensor([3])) is not None
+    assert mem.term(a[:1], p[:1], [[("amenity", "bar")]], torch.tensor([3])) is None
+
+
+def test_the_key_memory_term_reaches_the_loss_from_the_second_step(batch):
+    from tagbert.training.key_memory import KeyMemory
+    from tagbert.training.loss import CachedGroupMaskedMNRL
+    from tagbert.training.warm_start import LeveredCachedLoss
+
+    model, feats, labels = batch
+    plain = CachedGroupMaskedMNRL(model, scale=10.0, mini_batch_size=2, symmetric=True)
+    mem = KeyMemory(size=16, start=1, scale=10.0)
+    lev = LeveredCachedLoss(model, memory=mem, scale=10.0, mini_batch_size=2, symmetric=True)
+    l0, _ = _loss_and_grads(plain, model, feats, labels)
+    l1, _ = _loss_and_grads(lev, model, feats, labels)
+    assert l1 == pytest.approx(l0, abs=1e-6) and "key_memory" not in lev.last_terms
+    assert set(mem.values) == {"shop", "amenity", "landuse"}
+    other = [model.tokenize(["shop=books", "amenity=bar", "landuse=forest", "highway=primary"]),
+             model.tokenize(["shop=books;name=B", "amenity=bar;name=C", "landuse=forest;name=D", "highway=primary"])]
+    lab = torch.tensor([[5], [6], [7], [8]])
+    l0, _ = _loss_and_grads(plain, model, other, lab)
+    l2, _ = _loss_and_grads(lev, model, other, lab)
+    assert lev.last_terms["key_memory"] > 0 and l2 - l0 == pytest.approx(lev.last_terms["key_memory"], rel=1e-4)

@@ -54,7 +54,8 @@ class TrainConfig(Checked):
              "eval_pairs": ALL_OR_AT_LEAST_1, "eval_triplets": ALL_OR_AT_LEAST_1, "save_steps": AT_LEAST_1, "save_total_limit": AT_LEAST_1,
              "logging_steps": AT_LEAST_1, "num_workers": AT_LEAST_0, "class_batches": FRACTION,
              "mixed_precision": one_of("no", "fp16", "bf16"), "init_hinge": AT_LEAST_0,
-             "bare_values": AT_LEAST_0, "bare_values_weight": AT_LEAST_0}
+             "bare_values": AT_LEAST_0, "bare_values_weight": AT_LEAST_0, "key_memory": AT_LEAST_0,
+             "key_memory_weight": AT_LEAST_0}
 
     loss: str = "cached"
     """``cached`` (GradCache: memory set by mini_batch_size) or ``plain`` MNRL, each anchor ->
@@ -110,6 +111,12 @@ class TrainConfig(Checked):
     positives with generated irrelevant tags, contrasted against each other)."""
     bare_values_weight: float = 1.0
     """Weight of the bare-value side term in the loss."""
+    key_memory: int = 0
+    """Entries per class key in a memory of past positives, the negatives of a loss term of their
+    own: same key, different value, other group (tagbert/training/key_memory.py)."""
+    key_memory_weight: float = 1.0
+    key_memory_start: int = -1
+    """Step from which the memory term counts (-1: after the warm-up)."""
 
 
 @dataclass

@@ -33,12 +33,12 @@ def build_loss(model, cfg: RunConfig, world_size: int, run: RunFolder | None = N
     gather, symmetric = world_size > 1, t.loss.endswith("symmetric")
     if levers_on(t):   # issue 37's side terms (tagbert/training/warm_start.py)
         from .bare_values import bare_value_batches
-        from .warm_start import LeveredCachedLoss
+        from .warm_start import LeveredCachedLoss, key_memory_of
 
         if not t.loss.startswith("cached"):
-            raise InputError("train.init_hinge and train.bare_values need a cached loss (train.loss: cached...)")
+            raise InputError("train.init_hinge, bare_values and key_memory need a cached loss (train.loss: cached...)")
         return LeveredCachedLoss(model, hinge=t.init_hinge, bare=bare_value_batches(cfg, run.root),
-                                 bare_weight=t.bare_values_weight, scale=t.scale, mini_batch_size=t.mini_batch_size,
+                                 bare_weight=t.bare_values_weight, memory=key_memory_of(t), scale=t.scale, mini_batch_size=t.mini_batch_size,
                                  gather_across_devices=gather, symmetric=symmetric)
     if t.loss.startswith("cached"):
         return CachedGroupMaskedMNRL(model, scale=t.scale, mini_batch_size=t.mini_batch_size,

@@ -7,6 +7,8 @@
   positives once (no gradient); the term ``mean relu(cos_frozen(a, p) - 1e-4 - cos(a, p))`` keeps
   each pair at least as close as it started. It reads the cached embeddings, so it adds one frozen
   forward pass of two columns per step and no backward pass.
+* ``train.key_memory``: the per-key memory of :mod:`tagbert.training.key_memory`, read from the
+  cached embeddings like the hinge.
 * ``train.bare_values``: the side term of :mod:`tagbert.training.bare_values`, embedded with
   gradient (a few dozen short texts) and added to the step's loss.
 
@@ -44,9 +46,10 @@ class LeveredCachedLoss(CachedGroupMaskedMNRL):
     """:class:`CachedGroupMaskedMNRL` plus the hinge to a frozen copy (``hinge`` > 0) and the
     bare-value side term (``bare`` a :class:`~tagbert.training.bare_values.BareValueBatches`)."""
 
-    def __init__(self, model, *, hinge: float = 0.0, bare=None, bare_weight: float = 1.0, **kwargs):
+    def __init__(self, model, *, hinge: float = 0.0, bare=None, bare_weight: float = 1.0, memory=None, **kwargs):
         super().__init__(model, **kwargs)
-        self.hinge, self.bare, self.bare_weight = float(hinge), bare, float(bare_weight)
+        self.hinge, self.bare, self.bare_weight, self.memory = float(hinge), bare, float(bare_weight), memory
+        self._rows = None
         # kept out of the module tree: never an optimizer parameter, never saved with the model
         self._frozen = [copy.deepcopy(model).eval().requires_grad_(False)] if self.hinge > 0 else []
         self._target: Tensor | None = None
@@ -62,8 +65,11 @@ class LeveredCachedLoss(CachedGroupMaskedMNRL):
         sentence_features = list(sentence_features)
         training = torch.is_grad_enabled()
         self._target = self._frozen_cosines(sentence_features) if training and self._frozen else None
+        if training and self.memory is not None:
+            self._rows = (self.memory.rows(self.model.tokenizer, sentence_features[0]["input_ids"]),
+                          torch.as_tensor(labels).long().reshape(len(labels), -1)[:, 0])
         loss = super().forward(sentence_features, labels)
-        self._target = None
+        self._target, self._rows = None, None
         if training and self.bare is not None and self.bare_weight > 0:
             anchors, positives = self.bare.draw()
             side = symmetric_infonce(embed_with_grad(self.model, anchors), embed_with_grad(self.model, positives),
@@ -74,16 +80,37 @@ class LeveredCachedLoss(CachedGroupMaskedMNRL):
 
     def calculate_loss(self, reps, labels=None, *, with_backward: bool = False) -> Tensor:
         total = super().calculate_loss(reps, labels, with_backward=with_backward)
-        if self._target is None or not with_backward:
+        if not with_backward:
             return total
         a, p = torch.cat(reps[0]), torch.cat(reps[1])
-        drop = self._target.to(a.device) - HINGE_SLACK - F.cosine_similarity(a, p, dim=-1)
-        hinge = self.hinge * F.relu(drop).mean()
-        hinge.backward()   # into the cached embeddings' gradients, beside the main loss's
-        self.last_terms["init_hinge"] = float(hinge.detach())
-        return total + hinge.detach()
+        if self._target is not None:
+            drop = self._target.to(a.device) - HINGE_SLACK - F.cosine_similarity(a, p, dim=-1)
+            hinge = self.hinge * F.relu(drop).mean()
+            hinge.backward()   # into the cached embeddings' gradients, beside the main loss's
+            self.last_terms["init_hinge"] = float(hinge.detach())
+            total = total + hinge.detach()
+        if self._rows is not None:
+            rows, groups = self._rows
+            term = self.memory.term(a, p, rows, groups.to(a.device))
+            if term is not None:
+                term.backward()
+                self.last_terms["key_memory"] = float(term.detach())
+                total = total + term.detach()
+            self.memory.push(p, rows, groups)
+        return total
 
 
 def levers_on(t) -> bool:
     """Whether a train config turns on a term of this module."""
-    return t.init_hinge > 0 or t.bare_values > 0
+    return t.init_hinge > 0 or t.bare_values > 0 or t.key_memory > 0
+
+
+def key_memory_of(t):
+    """The :class:`~tagbert.training.key_memory.KeyMemory` of a train config, or None when off;
+    ``key_memory_start`` -1 starts it after the warm-up."""
+    if t.key_memory <= 0:
+        return None
+    from .key_memory import KeyMemory
+
+    start = t.key_memory_start if t.key_memory_start >= 0 else int(t.warmup_ratio * max(t.max_steps, 0))
+    return KeyMemory(t.key_memory, weight=t.key_memory_weight, start=start, scale=t.scale)
