@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from tagbert.config import load_config, save_config
-from tagbert.evaluation.data import RunData
+from tagbert.evaluation.run_data import RunData
 from tagbert.evaluation.rank_invariance import build_rank_invariance, rank_invariance_scores
 from tagbert.evaluation.value_identification import (CONTEXT, build_value_identification, candidates,
                                                      key_values, value_identification_scores, value_synonyms)

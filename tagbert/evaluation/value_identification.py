@@ -120,7 +120,7 @@ def build_value_identification(run_dir: str | Path, data, matcher: KeyMatcher, *
                                values: dict[str, list[str]] | None = None, bare_queries: int = BARE_QUERIES,
                                context_queries: int = CONTEXT_QUERIES) -> ValueIdentificationSet:
     """The queries described in the module docstring (``data``: the run's
-    :class:`~tagbert.evaluation.data.RunData`, or None for bare queries and held-out presets only)."""
+    :class:`~tagbert.evaluation.run_data.RunData`, or None for bare queries and held-out presets only)."""
     from ..synth.irrelevant import IrrelevantTagGenerator
 
     values = values if values is not None else key_values()

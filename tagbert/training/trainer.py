@@ -1,10 +1,5 @@
-"""Pretraining machinery: data, loss, sentence-transformers trainer, logs, plot and model card.
-
-``tagbert/pretrain.py`` is the thin entry point (config -> ``pretrain``); everything it wires lives
-here so it can be tested without a subprocess. Where each file goes is :mod:`tagbert.runs`; the
-checkpoint folders are :mod:`tagbert.training.checkpoints`, the callbacks
-:mod:`tagbert.training.callbacks`.
-"""
+"""Pretraining machinery: data, loss, trainer, logs, plot and model card, all that the thin entry point
+``tagbert/pretrain.py`` wires, testable without a subprocess; file names come from :mod:`tagbert.runs`."""
 from __future__ import annotations
 
 import json
@@ -17,6 +12,7 @@ from pathlib import Path
 
 from ..config import RunConfig, save_config
 from ..errors import InputError
+from ..files.atomic import atomic_path, write_text
 from ..runs import RunFolder
 from .callbacks import (default_modes_callback, disk_full_is_one_line, finite_loss_callback, log_history_callback,
                         write_log_history)
@@ -27,19 +23,12 @@ from .run_outputs import check_outputs, mark_outputs
 
 def build_loss(model, cfg: RunConfig, world_size: int, run: RunFolder | None = None):
     from .loss import CachedGroupMaskedMNRL, GroupMaskedMNRL
-    from .warm_start import levers_on
+    from .warm_start import levered_loss, levers_on
 
     t = cfg.train
     gather, symmetric = world_size > 1, t.loss.endswith("symmetric")
     if levers_on(t):   # issue 37's side terms (tagbert/training/warm_start.py)
-        from .bare_values import bare_value_batches
-        from .warm_start import LeveredCachedLoss, key_memory_of
-
-        if not t.loss.startswith("cached"):
-            raise InputError("train.init_hinge, bare_values and key_memory need a cached loss (train.loss: cached...)")
-        return LeveredCachedLoss(model, hinge=t.init_hinge, bare=bare_value_batches(cfg, run.root),
-                                 bare_weight=t.bare_values_weight, memory=key_memory_of(t), scale=t.scale, mini_batch_size=t.mini_batch_size,
-                                 gather_across_devices=gather, symmetric=symmetric)
+        return levered_loss(model, cfg, run, gather=gather, symmetric=symmetric)
     if t.loss.startswith("cached"):
         return CachedGroupMaskedMNRL(model, scale=t.scale, mini_batch_size=t.mini_batch_size,
                                      gather_across_devices=gather, symmetric=symmetric)
@@ -170,8 +159,6 @@ def _initial_model(cfg: RunConfig, run: RunFolder, world: int, is_main: bool, st
         return build_model(run.tokenizer, cfg.model, seed=cfg.train.seed)
     init_dir = run.root / "init"
     if is_main:
-        from ..files.atomic import atomic_path
-
         with atomic_path(init_dir, is_dir=True, kind="model", overwrite=True) as tmp:  # the run's own
             save_initial_model(run.tokenizer, cfg.model, tmp, seed=cfg.train.seed)
     state.wait_for_everyone()
@@ -254,7 +241,6 @@ def _write_outputs(model, trainer, cfg: RunConfig, run: RunFolder, seconds: floa
     from ..evaluation.figures import plot_losses
     from ..evaluation.probes import quick_probes
     from ..evaluation.triplets import heldout_triplets
-    from ..files.atomic import atomic_path, write_text
     from ..inference.portable import write_portable
 
     t = cfg.train

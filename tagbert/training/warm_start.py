@@ -100,6 +100,19 @@ class LeveredCachedLoss(CachedGroupMaskedMNRL):
         return total
 
 
+def levered_loss(model, cfg, run, *, gather: bool, symmetric: bool) -> "LeveredCachedLoss":
+    """The cached loss with the side terms the config turns on (init_hinge, bare_values, key_memory)."""
+    from ..errors import InputError
+    from .bare_values import bare_value_batches
+
+    t = cfg.train
+    if not t.loss.startswith("cached"):
+        raise InputError("train.init_hinge, bare_values and key_memory need a cached loss (train.loss: cached...)")
+    return LeveredCachedLoss(model, hinge=t.init_hinge, bare=bare_value_batches(cfg, run.root),
+                             bare_weight=t.bare_values_weight, memory=key_memory_of(t), scale=t.scale,
+                             mini_batch_size=t.mini_batch_size, gather_across_devices=gather, symmetric=symmetric)
+
+
 def levers_on(t) -> bool:
     """Whether a train config turns on a term of this module."""
     return t.init_hinge > 0 or t.bare_values > 0 or t.key_memory > 0
