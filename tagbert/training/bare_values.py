@@ -84,6 +84,6 @@ def bare_value_batches(cfg: RunConfig, run_root: str | Path) -> BareValueBatches
     """The side term's batches of a run, or None when ``train.bare_values`` is 0."""
     if cfg.train.bare_values <= 0:
         return None
-    from ..runs import RunFolder
+    from ..synth.run_relevance import run_matcher
 
-    return BareValueBatches(cfg, RunFolder.at(run_root).matcher(), cfg.train.bare_values, seed=cfg.train.seed)
+    return BareValueBatches(cfg, run_matcher(run_root), cfg.train.bare_values, seed=cfg.train.seed)
