@@ -6,7 +6,8 @@ import pytest
 import torch
 
 from tagbert.training.loss import CachedGroupMaskedMNRL, GroupMaskedMNRL
-from tagbert.training.plain_loss import LengthSortedGroupMaskedMNRL, embed_by_length, length_chunks
+from tagbert.training.plain_loss import (LengthSortedGroupMaskedMNRL, cls_bert, cls_embeddings, embed_by_length,
+                                         length_chunks)
 
 from ._dist_loss_worker import features_and_labels, load_tiny_model
 from .test_loss import model_dir  # noqa: F401  (the tiny BERT fixture)
@@ -58,6 +59,29 @@ def test_embeddings_do_not_depend_on_the_chunks(model_dir):  # noqa: F811
             assert [g.shape for g in got] == [e.shape for e in expected]
             for g, e in zip(got, expected):
                 assert torch.allclose(g, e, atol=1e-5), budget
+
+
+def test_cls_only_last_layer_equals_the_full_forward(model_dir):  # noqa: F811
+    model = load_tiny_model(model_dir)
+    bert = cls_bert(model)
+    assert bert is not None  # the tiny model is tagbert's shape, so the other tests take this path too
+    features, _ = features_and_labels(model, _batch())
+    with torch.no_grad():
+        for f in features:
+            assert torch.allclose(cls_embeddings(bert, f), model(f)["sentence_embedding"], atol=1e-5)
+
+
+def test_other_models_take_the_full_forward(model_dir):  # noqa: F811
+    from sentence_transformers import SentenceTransformer
+    from sentence_transformers.sentence_transformer.modules import Pooling
+
+    tiny = load_tiny_model(model_dir)
+    mean = SentenceTransformer(modules=[tiny[0], Pooling(tiny[0].get_embedding_dimension(), "mean")], device="cpu")
+    assert cls_bert(mean) is None
+    features, _ = features_and_labels(mean, _batch())
+    with torch.no_grad():
+        for got, f in zip(embed_by_length(mean, features, token_budget=24), features):
+            assert torch.allclose(got, mean(f)["sentence_embedding"], atol=1e-5)
 
 
 @pytest.mark.parametrize("symmetric", [False, True])

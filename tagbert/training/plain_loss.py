@@ -17,7 +17,8 @@ from torch import Tensor
 
 from .loss import GroupMaskedMNRL
 
-__all__ = ["DEFAULT_TOKEN_BUDGET", "length_chunks", "embed_by_length", "LengthSortedGroupMaskedMNRL"]
+__all__ = ["DEFAULT_TOKEN_BUDGET", "length_chunks", "cls_bert", "cls_embeddings", "embed_by_length",
+           "LengthSortedGroupMaskedMNRL"]
 
 DEFAULT_TOKEN_BUDGET = 4096
 """Padded tokens per forward chunk: large enough for efficient matrix products at hidden 144,
@@ -35,6 +36,48 @@ def length_chunks(lengths: list[int], token_budget: int) -> list[tuple[int, int]
         ranges.append((begin, end))
         begin = end
     return ranges
+
+
+def cls_bert(model):
+    """The BERT under ``model`` when ``model`` is tagbert's shape (a Transformer over a BERT encoder,
+    then [CLS] pooling and nothing else), else None."""
+    from sentence_transformers.sentence_transformer.modules import Pooling, Transformer
+    from transformers import BertModel
+
+    modules = list(model)
+    if len(modules) != 2 or not isinstance(modules[0], Transformer) or not isinstance(modules[1], Pooling):
+        return None
+    bert = getattr(modules[0], "model", None)
+    if not isinstance(bert, BertModel) or bert.config.is_decoder or modules[1].pooling_mode != "cls":
+        return None
+    return bert
+
+
+def cls_embeddings(bert, features: dict) -> Tensor:
+    """The [CLS] output of ``bert`` (right-padded ``features``), with the last layer computed for
+    the [CLS] query only: nothing reads its other positions, and they are 40% of a 2-layer
+    model's multiply-adds. Equal to the full forward's [CLS] row to float rounding."""
+    from transformers.masking_utils import create_bidirectional_mask
+    from transformers.modeling_utils import ALL_ATTENTION_FUNCTIONS
+    from transformers.models.bert.modeling_bert import eager_attention_forward
+
+    h = bert.embeddings(input_ids=features["input_ids"], token_type_ids=features.get("token_type_ids"))
+    mask = create_bidirectional_mask(config=bert.config, inputs_embeds=h, attention_mask=features["attention_mask"])
+    *layers, last = bert.encoder.layer
+    for layer in layers:
+        h = layer(h, mask)
+    att = last.attention.self
+    n, width = h.shape[:2]
+
+    def heads(x):
+        return x.view(n, x.shape[1], -1, att.attention_head_size).transpose(1, 2)
+
+    attend = ALL_ATTENTION_FUNCTIONS.get_interface(bert.config._attn_implementation, eager_attention_forward)
+    context, _ = attend(att, heads(att.query(h[:, :1])), heads(att.key(h)), heads(att.value(h)),
+                        None if mask is None else mask[:, :, :1],
+                        dropout=att.dropout.p if att.training else 0.0, scaling=att.scaling)
+    cls = last.attention.output(context.reshape(n, 1, -1), h[:, :1])
+    return last.feed_forward_chunk(cls)[:, 0]
 
 
 def _stacked(features_list: list[dict], pad_token_id: int) -> dict[str, Tensor]:
@@ -60,6 +103,7 @@ def embed_by_length(model, features_list: list[dict], token_budget: int = DEFAUL
         return [model(f)["sentence_embedding"] for f in features_list]
     pad_token_id = getattr(getattr(model, "tokenizer", None), "pad_token_id", None) or 0
     stacked = _stacked(features_list, pad_token_id)
+    bert = cls_bert(model) if bool(stacked["attention_mask"][:, 0].all()) else None  # [CLS] first: right padding
     lengths = stacked["attention_mask"].sum(1)
     order = torch.argsort(lengths, stable=True)
     sorted_lengths = lengths[order].tolist()
@@ -67,7 +111,7 @@ def embed_by_length(model, features_list: list[dict], token_budget: int = DEFAUL
     for begin, end in length_chunks(sorted_lengths, token_budget):
         rows, width = order[begin:end], max(sorted_lengths[end - 1], 1)
         chunk = {k: v[rows, :width] for k, v in stacked.items()} | extras[0]
-        pieces.append(model(chunk)["sentence_embedding"])
+        pieces.append(model(chunk)["sentence_embedding"] if bert is None else cls_embeddings(bert, chunk))
     embeddings = torch.cat(pieces)[torch.argsort(order)]  # back to row order
     return list(embeddings.split([f["input_ids"].shape[0] for f in features_list]))
 
