@@ -30,10 +30,12 @@
 #   No dropout: training sees a fraction of one epoch, and on this CPU dropout's random masks
 #   took a fifth of each step (perf, serial bernoulli sampling).
 # - train: the paper's symmetric loss, group-masked, at InfoNCE scale 10 (20, the sentence-transformers
-#   default, leaves one-edit negatives at cosine 0.75; at 10 that gap still has gradient); batch 128
-#   (mini-batch 32, so padding follows each mini-batch's own longest text), 1,200 steps with 5%
-#   warm-up: about 1.5 s per step alone on this 2-core machine, 31 minutes for the shipped run, with
-#   5 minutes of `tagbert prepare` before it. 2,000 steps were tried and not shipped (docs/history.md).
+#   default, leaves one-edit negatives at cosine 0.75; at 10 that gap still has gradient); batch 128,
+#   1,200 steps with 5% warm-up. The shipped run used the cached loss (cached_symmetric, mini-batch
+#   32): about 1.5 s per step alone on this 2-core machine, 31 minutes, with 5 minutes of
+#   `tagbert prepare` before it. The same loss uncached (symmetric: a batch of 128 fits in memory
+#   many times over) embeds each text once, in length-sorted chunks: a third of the CPU time per
+#   step, the same loss curve (docs/results.md, issue 35). 2,000 steps were tried and not shipped (docs/history.md).
 #   train.class_batches (0.3, at 1,200 and 2,400 steps) lifts POI retrieval past 0.95 and costs
 #   invariance to brands and import tags, so it stays off here (docs/history.md, #26 candidates).
 data:
@@ -68,9 +70,9 @@ model:
   max_seq_length: 256
   dropout: 0.0
 train:
-  loss: cached_symmetric
+  loss: symmetric
   batch_size: 128
-  mini_batch_size: 32
+  mini_batch_size: 32      # read by the cached losses only
   max_steps: 1200
   learning_rate: 0.001
   scale: 10.0

@@ -95,8 +95,9 @@ def test_gpu_config_is_the_paper_shape_with_tagbert_base_choices():
             gpu.train.mixed_precision) == (5120, 1024, 4.0, -1, "fp16")
     differ = {"data": {"out_dir"}, "pairs": {"pairs_per_group"}, "tokenizer": set(), "relevance": set(),
               "model": {"num_layers"},
-              "train": {"batch_size", "mini_batch_size", "epochs", "max_steps", "warmup_ratio", "mixed_precision",
+              "train": {"loss", "batch_size", "mini_batch_size", "epochs", "max_steps", "warmup_ratio", "mixed_precision",
                         "eval_steps", "eval_pairs", "save_steps", "save_total_limit", "logging_steps"}}
+    assert gpu.train.loss == f"cached_{base.train.loss}"  # the same loss; GradCache for the batch of 5120
     for section, allowed in differ.items():
         a, b = asdict(getattr(gpu, section)), asdict(getattr(base, section))
         assert {k for k in a if a[k] != b[k]} <= allowed, section

@@ -60,7 +60,9 @@ class TrainConfig(Checked):
     loss: str = "cached"
     """``cached`` (GradCache: memory set by mini_batch_size) or ``plain`` MNRL, each anchor ->
     candidates only; ``cached_symmetric`` / ``symmetric`` also score positive -> anchors and average
-    both directions, as the paper's released script (CachedMultipleNegativesSymmetricRankingLoss)."""
+    both directions, as the paper's released script (CachedMultipleNegativesSymmetricRankingLoss).
+    The same loss either way; plain embeds each text once (a third of the cached loss's CPU time at
+    batch 128) but holds the whole batch's activations, so large batches need the cached one."""
     batch_size: int = 512
     """Pairs per optimizer step; every other pair in the batch is a negative (paper: 5120)."""
     mini_batch_size: int = 128

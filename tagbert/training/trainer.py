@@ -22,7 +22,8 @@ from .run_outputs import check_outputs, mark_outputs
 
 
 def build_loss(model, cfg: RunConfig, world_size: int, run: RunFolder | None = None):
-    from .loss import CachedGroupMaskedMNRL, GroupMaskedMNRL
+    from .loss import CachedGroupMaskedMNRL
+    from .plain_loss import LengthSortedGroupMaskedMNRL  # the plain loss: one forward, length-sorted chunks
     from .warm_start import levered_loss, levers_on
 
     t = cfg.train
@@ -32,7 +33,7 @@ def build_loss(model, cfg: RunConfig, world_size: int, run: RunFolder | None = N
     if t.loss.startswith("cached"):
         return CachedGroupMaskedMNRL(model, scale=t.scale, mini_batch_size=t.mini_batch_size,
                                      gather_across_devices=gather, symmetric=symmetric)
-    return GroupMaskedMNRL(model, scale=t.scale, gather_across_devices=gather, symmetric=symmetric)
+    return LengthSortedGroupMaskedMNRL(model, scale=t.scale, gather_across_devices=gather, symmetric=symmetric)
 
 
 def load_split(pairs_dir: Path, split: str, hard_negatives: bool):
