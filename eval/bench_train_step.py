@@ -3,7 +3,8 @@
     python eval/bench_train_step.py [--config configs/base.yaml --config configs/cpu.yaml]
                                     [--loss cached_symmetric --loss symmetric] [--steps 4] [--set K=V]
 
-For each config, and each loss given (default: the config's own), it builds the real trainer
+For each config, and each loss given (default: the config's own and its twin, the same loss
+cached or plain: ``cached_symmetric`` and ``symmetric``), it builds the real trainer
 (``tagbert.training.trainer.build_trainer``, what ``pretrain`` runs), trains ``steps + 1`` steps
 and times the last ``steps``: end to end (one step's end to the next: data loading and collation
 included) and the part from the batch in hand to the step's end. It needs the run prepared
@@ -132,12 +133,20 @@ def time_trainer(cfg, steps: int) -> dict:
     }
 
 
+def twin(loss: str) -> str:
+    """The same loss, cached if ``loss`` is plain and plain if it is cached."""
+    kind = loss.removeprefix("cached").removeprefix("_")
+    if loss.startswith("cached"):
+        return kind or "plain"
+    return "cached" if kind == "plain" else f"cached_{kind}"
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--config", dest="configs", action="append", default=[],
                     help="a run config (repeatable; default configs/base.yaml and configs/cpu.yaml)")
     ap.add_argument("--loss", dest="losses", action="append", default=[],
-                    help="train.loss to time (repeatable; default: each config's own)")
+                    help="train.loss to time (repeatable; default: each config's own and its cached or plain twin)")
     ap.add_argument("--set", dest="overrides", action="append", default=[], metavar="SECTION.KEY=VALUE",
                     help="override a config value for every config (repeatable)")
     ap.add_argument("--steps", type=int, default=4, help="timed optimizer steps per trainer (after one warm-up)")
@@ -159,7 +168,7 @@ def main() -> int:
     rows = []
     for path in args.configs or ["configs/base.yaml", "configs/cpu.yaml"]:
         base = load_config(path, args.overrides)
-        for loss in args.losses or [base.train.loss]:
+        for loss in args.losses or [base.train.loss, twin(base.train.loss)]:
             cfg = copy.deepcopy(base)
             cfg.train.loss = loss
             before = gemm_rate()
