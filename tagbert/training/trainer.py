@@ -181,9 +181,8 @@ def _datasets(cfg: RunConfig, run: RunFolder, world: int):
 
 def build_trainer(cfg: RunConfig, run: RunFolder, *, world: int = 1, is_main: bool = True,
                   progress: bool = False, callbacks=(), state=None):
-    """The sentence-transformers trainer of a run, as ``pretrain`` runs it: initial model, pair
-    datasets, group-masked loss, the held-out triplet evaluator, training arguments
-    (``eval/bench_train_throughput.py`` times its steps). Returns (trainer, model, has_validation)."""
+    """The trainer of a run as ``pretrain`` runs it (``eval/bench_train_step.py`` times its steps): initial
+    model, pair datasets, loss, held-out triplet evaluator, arguments. Returns (trainer, model, has_validation)."""
     from sentence_transformers import SentenceTransformerTrainer, SentenceTransformerTrainingArguments
 
     model = _initial_model(cfg, run, world, is_main, state)
