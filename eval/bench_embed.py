@@ -230,12 +230,7 @@ def levers(enc, texts: list[str], limit: float, rounds: int, tmp: Path) -> None:
     plain_run = enc._run
 
     def bound_run(encodings):  # I/O binding: inputs bound as OrtValues, the output allocated by ORT
-        width = max(len(e.ids) for e in encodings)
-        ids = np.full((len(encodings), width), enc.pad_id, dtype=np.int64)
-        mask = np.zeros((len(encodings), width), dtype=np.int64)
-        for row, e in enumerate(encodings):
-            ids[row, :len(e.ids)] = e.ids
-            mask[row, :len(e.ids)] = 1
+        ids, mask = enc.padded(encodings)
         binding = enc.session.io_binding()
         binding.bind_cpu_input("input_ids", ids)
         binding.bind_cpu_input("attention_mask", mask)

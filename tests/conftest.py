@@ -64,3 +64,15 @@ def bundled_tagsets_path(tmp_path_factory) -> Path:
     from ._data import bundled_tagsets
 
     return bundled_tagsets(tmp_path_factory)
+
+
+@pytest.fixture(scope="session")
+def small(tmp_path_factory, bundled_tagsets_path) -> Path:
+    """Every 20th bundled tagset (321 rows): a corpus the baselines index in well under a second.
+    Tests read it or copy it, never change it."""
+    import pyarrow.parquet as pq
+
+    table = pq.read_table(bundled_tagsets_path)
+    out = tmp_path_factory.mktemp("small") / "small.parquet"
+    pq.write_table(table.take(list(range(0, table.num_rows, 20))).replace_schema_metadata(table.schema.metadata), out)
+    return out

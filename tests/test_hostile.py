@@ -44,15 +44,6 @@ def _fails(argv: list[str], capfd, *want: str, prog=main) -> str:
     return lines[0]
 
 
-@pytest.fixture(scope="module")
-def small(tmp_path_factory, bundled_tagsets_path) -> Path:
-    """Every 20th bundled tagset: a corpus that bag-of-tags indexes in well under a second."""
-    table = pq.read_table(bundled_tagsets_path)
-    out = tmp_path_factory.mktemp("small") / "small.parquet"
-    pq.write_table(table.take(list(range(0, table.num_rows, 20))).replace_schema_metadata(table.schema.metadata), out)
-    return out
-
-
 # -- 1. one rule for every output folder ------------------------------------------------------------
 def _prepare_argv(out: Path) -> list[str]:
     return ["prepare", "-q", "--set", f"data.out_dir={out.parent}"]

@@ -10,7 +10,7 @@ from tagbert.training.plain_loss import (LengthSortedGroupMaskedMNRL, cls_bert, 
                                          length_chunks)
 
 from ._dist_loss_worker import features_and_labels, load_tiny_model
-from .test_loss import model_dir  # noqa: F401  (the tiny BERT fixture)
+from .test_loss import _loss_and_grads, model_dir  # noqa: F401  (model_dir: the tiny BERT fixture)
 
 # Texts from 3 to ~25 tokens, so that the chunks of a small budget differ in width and mix columns.
 _TAGS = ["highway=primary", "lanes=2", "oneway=yes", "name=Mannerheimintie", "surface=asphalt",
@@ -29,14 +29,6 @@ def _batch(n_rows: int = 9, negatives: bool = True) -> dict:
     else:
         batch["label"] = [[g] for g, _ in batch["label"]]
     return batch
-
-
-def _loss_and_grads(model, loss_fn, batch):
-    model.zero_grad()
-    features, labels = features_and_labels(model, batch)
-    loss = loss_fn(features, labels)
-    loss.backward()
-    return loss.detach(), {k: p.grad.clone() for k, p in model.named_parameters()}
 
 
 def test_length_chunks_respect_the_budget_and_cover_every_text():

@@ -31,27 +31,10 @@ import pytest
 import tagbert
 from tagbert.cli import main
 
+from ._cli import one_line_error as _one_line_error, shown_lines as _lines
+
 ROOT = Path(__file__).resolve().parents[1]
 TEXTS = ["highway=primary;lanes=2;oneway=yes", "amenity=cafe;name=Kahvila", "building=yes"]
-
-
-def _lines(text: str) -> list[str]:
-    """What a terminal shows: each carriage return overwrites the line (progress bars)."""
-    return [shown for line in text.split("\n") if (shown := line.rsplit("\r", 1)[-1].strip())]
-
-
-def _one_line_error(argv: list[str], capfd, *want: str) -> str:
-    """``main(argv)`` exits 2 with exactly one ``tagbert CMD: error: ...`` line holding ``want``."""
-    capfd.readouterr()
-    rc = main([str(a) for a in argv])
-    cap = capfd.readouterr()
-    lines = _lines(cap.err)
-    assert rc == 2, f"exit {rc}; stderr: {cap.err[-2000:]!r}"
-    assert "Traceback" not in cap.err and len(lines) == 1, cap.err[-2000:]
-    assert lines[0].startswith(f"tagbert {argv[0]}: error: "), lines[0]
-    for w in want:
-        assert str(w) in lines[0], f"{w!r} not in {lines[0]!r}"
-    return lines[0]
 
 
 def _cli_one_line_error(argv: list[str], *want: str, timeout: int = 120) -> str:
@@ -185,15 +168,6 @@ def test_shipped_graph_still_used(base_copy, tmp_path, monkeypatch, capfd):
 
 
 # -- index folders ----------------------------------------------------------------------------------
-@pytest.fixture(scope="module")
-def small(tmp_path_factory, bundled_tagsets_path) -> Path:
-    """Every 20th bundled tagset (321 rows)."""
-    table = pq.read_table(bundled_tagsets_path)
-    out = tmp_path_factory.mktemp("small") / "small.parquet"
-    pq.write_table(table.take(list(range(0, table.num_rows, 20))).replace_schema_metadata(table.schema.metadata), out)
-    return out
-
-
 @pytest.fixture(scope="module")
 def indexes(tmp_path_factory, small, untrained_model) -> tuple[Path, Path]:
     """The small corpus indexed with tagbert-base, and with another model of the same dimension."""

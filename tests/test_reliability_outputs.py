@@ -29,27 +29,10 @@ import pytest
 
 from tagbert.cli import main
 
+from ._cli import one_line_error as _fails, shown_lines as _lines
+
 ROOT = Path(__file__).resolve().parent.parent
 PY = sys.executable
-
-
-def _lines(text: str) -> list[str]:
-    """What a terminal shows: each carriage return overwrites the line (tqdm bars)."""
-    return [shown for line in text.split("\n") if (shown := line.rsplit("\r", 1)[-1].strip())]
-
-
-def _fails(argv: list[str], capfd, *want: str) -> str:
-    """``tagbert ARGV`` exits 2 with exactly one ``tagbert CMD: error:`` line holding every ``want``."""
-    capfd.readouterr()
-    rc = main(argv)
-    cap = capfd.readouterr()
-    lines = _lines(cap.err)
-    assert rc == 2, f"exit {rc}; stderr: {cap.err[-2000:]!r}"
-    assert "Traceback" not in cap.err and len(lines) == 1, cap.err[-2000:]
-    assert lines[0].startswith(f"tagbert {argv[0]}: error: "), lines[0]
-    for w in want:
-        assert w in lines[0], f"{w!r} not in {lines[0]!r}"
-    return lines[0]
 
 
 def _env() -> dict:
@@ -72,15 +55,6 @@ def _snapshot(root: Path) -> dict:
             out[p] = ("file", p.read_bytes())
         else:
             out[p] = (stat.S_IFMT(st.st_mode),)
-    return out
-
-
-@pytest.fixture(scope="module")
-def small(tmp_path_factory, bundled_tagsets_path) -> Path:
-    """Every 20th bundled tagset (about 320): a corpus the baselines index in well under a second."""
-    table = pq.read_table(bundled_tagsets_path)
-    out = tmp_path_factory.mktemp("small") / "small.parquet"
-    pq.write_table(table.take(list(range(0, table.num_rows, 20))).replace_schema_metadata(table.schema.metadata), out)
     return out
 
 

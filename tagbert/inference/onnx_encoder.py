@@ -216,13 +216,18 @@ class OnnxEncoder:
                              f"use --backend torch") from None
         self.dimension = int(self.session.get_outputs()[0].shape[-1])
 
-    def _run(self, encodings) -> np.ndarray:
+    def padded(self, encodings) -> tuple[np.ndarray, np.ndarray]:
+        """``input_ids`` and ``attention_mask`` of ``encodings``, right-padded to the longest."""
         width = max(len(e.ids) for e in encodings)
         ids = np.full((len(encodings), width), self.pad_id, dtype=np.int64)
         mask = np.zeros((len(encodings), width), dtype=np.int64)
         for row, e in enumerate(encodings):
             ids[row, :len(e.ids)] = e.ids
             mask[row, :len(e.ids)] = 1
+        return ids, mask
+
+    def _run(self, encodings) -> np.ndarray:
+        ids, mask = self.padded(encodings)
         return self.session.run(["embedding"], {"input_ids": ids, "attention_mask": mask})[0]
 
     def encode_chunks(self, texts: list[str], *, batch_size: int = 256, chunk: int | None = None):
