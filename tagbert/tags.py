@@ -222,34 +222,24 @@ def serialize_each(tagsets: Iterable[TagsLike]) -> list[str]:
 
 
 def split_unescaped(text: str, sep: str, maxsplit: int = -1) -> list[str]:
-    """Split on ``sep`` where it is not preceded by an escaping backslash; escapes are kept."""
-    parts, cur, i, n = [], [], 0, len(text)
-    while i < n:
-        c = text[i]
-        if c == "\\" and i + 1 < n:
-            cur.append(text[i : i + 2])
-            i += 2
-            continue
-        if c == sep and (maxsplit < 0 or len(parts) < maxsplit):
-            parts.append("".join(cur))
-            cur = []
-        else:
-            cur.append(c)
-        i += 1
-    parts.append("".join(cur))
+    """Split on ``sep`` where it is not preceded by an escaping backslash; escapes are kept. A
+    backslash escapes the character after it (a last one escapes nothing); text without one is
+    ``str.split``, with one the escapes are skipped by a regex: linear time either way."""
+    if "\\" not in text:
+        return text.split(sep, maxsplit)
+    parts, start = [], 0
+    for m in re.finditer(r"\\.|" + re.escape(sep), text, re.S):
+        if m.group() == sep:
+            if len(parts) == maxsplit:
+                break
+            parts.append(text[start:m.start()])
+            start = m.end()
+    parts.append(text[start:])
     return parts
 
 
 def _unescape(text: str) -> str:
-    out, i, n = [], 0, len(text)
-    while i < n:
-        if text[i] == "\\" and i + 1 < n:
-            out.append(text[i + 1])
-            i += 2
-        else:
-            out.append(text[i])
-            i += 1
-    return "".join(out)
+    return re.sub(r"\\(.)", r"\1", text, flags=re.S) if "\\" in text else text
 
 
 def parse(text: str) -> Tagset:

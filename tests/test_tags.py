@@ -284,3 +284,58 @@ def test_parse_never_raises_anything_but_tag_parse_error(text):
         return
     assert isinstance(t, Tagset) and len(t) > 0
     assert parse(serialize(t)) == t  # whatever parses is canonical after one round
+
+
+# -- the fast splitter is the character loop it replaced (#34) ------------------------------------------
+def _loop_split(text: str, sep: str, maxsplit: int = -1) -> list[str]:
+    """split_unescaped as it was: one character at a time (seconds for a 100,000-tag text)."""
+    parts, cur, i, n = [], [], 0, len(text)
+    while i < n:
+        c = text[i]
+        if c == "\\" and i + 1 < n:
+            cur.append(text[i : i + 2])
+            i += 2
+            continue
+        if c == sep and (maxsplit < 0 or len(parts) < maxsplit):
+            parts.append("".join(cur))
+            cur = []
+        else:
+            cur.append(c)
+        i += 1
+    parts.append("".join(cur))
+    return parts
+
+
+def _loop_unescape(text: str) -> str:
+    out, i, n = [], 0, len(text)
+    while i < n:
+        if text[i] == "\\" and i + 1 < n:
+            out.append(text[i + 1])
+            i += 2
+        else:
+            out.append(text[i])
+            i += 1
+    return "".join(out)
+
+
+_TRICKY = ["", ";", "\\", "\\\\", "a\\", "a\\\\", "\\;", "\\\\;", "\\\\\\;", ";;", "a;b\\;c;", "k\\=v=w;x=y\\",
+           "a=b\\\\;c=d", "\\\n;\\\\\n", "=;=\\=;\\", "x=1;\\", "é\\é;北\\;🚲", "a=b;c\\"]
+
+
+@pytest.mark.parametrize("text", _TRICKY)
+def test_split_unescaped_equals_the_character_loop_on_tricky_text(text):
+    from tagbert.tags import _unescape, split_unescaped
+
+    for sep in (";", "=", "\\"):
+        for maxsplit in (-1, 0, 1, 2):
+            assert split_unescaped(text, sep, maxsplit) == _loop_split(text, sep, maxsplit), (text, sep, maxsplit)
+    assert _unescape(text) == _loop_unescape(text)
+
+
+@SETTINGS
+@given(st.one_of(_text, st.text()), st.sampled_from([";", "="]), st.integers(-1, 3))
+def test_split_unescaped_equals_the_character_loop(text, sep, maxsplit):
+    from tagbert.tags import _unescape, split_unescaped
+
+    assert split_unescaped(text, sep, maxsplit) == _loop_split(text, sep, maxsplit)
+    assert _unescape(text) == _loop_unescape(text)
