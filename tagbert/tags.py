@@ -221,6 +221,10 @@ def serialize_each(tagsets: Iterable[TagsLike]) -> list[str]:
     return [serialize(t) for t in tagsets]
 
 
+_ESCAPE = re.compile(r"\\(.)", re.S)
+_ESCAPE_OR = {sep: re.compile(r"\\.|" + re.escape(sep), re.S) for sep in ";="}
+
+
 def split_unescaped(text: str, sep: str, maxsplit: int = -1) -> list[str]:
     """Split on ``sep`` where it is not preceded by an escaping backslash; escapes are kept. A
     backslash escapes the character after it (a last one escapes nothing); text without one is
@@ -228,7 +232,8 @@ def split_unescaped(text: str, sep: str, maxsplit: int = -1) -> list[str]:
     if "\\" not in text:
         return text.split(sep, maxsplit)
     parts, start = [], 0
-    for m in re.finditer(r"\\.|" + re.escape(sep), text, re.S):
+    pattern = _ESCAPE_OR.get(sep) or re.compile(r"\\.|" + re.escape(sep), re.S)
+    for m in pattern.finditer(text):
         if m.group() == sep:
             if len(parts) == maxsplit:
                 break
@@ -239,7 +244,7 @@ def split_unescaped(text: str, sep: str, maxsplit: int = -1) -> list[str]:
 
 
 def _unescape(text: str) -> str:
-    return re.sub(r"\\(.)", r"\1", text, flags=re.S) if "\\" in text else text
+    return "".join(_ESCAPE.split(text)) if "\\" in text else text  # split keeps each escaped character
 
 
 def parse(text: str) -> Tagset:
