@@ -63,6 +63,25 @@ def pre_token_pattern(whole_tags: str = "none", class_tags=None) -> str:
     return _PATTERNS[whole_tags]
 
 
+# the class tags of a ``classes`` pattern as :func:`class_tags_pattern` writes them: groups,
+# alternatives and literal characters (punctuation escaped), no ";" and nothing that repeats
+_LITERAL_WORDS = re.compile(r"(?:\(\?:|[)|]|\\[^\w;]|[^\\()\[\]{}|.*+?^$;])+")
+
+
+def stops_at_semicolons(pattern: str) -> bool:
+    """Whether ``pattern`` is a split pattern built here (any ``whole_tags`` mode). No piece of one
+    holds a ``;``, which is a piece of its own, and none looks past a ``;`` but to see it is there
+    (``(?=;|$)``), so a text cut just before a ``;`` splits into the same pieces before the cut
+    (:mod:`tagbert.inference.truncation` relies on it)."""
+    if pattern in _PATTERNS.values():
+        return True
+    tail = _AT_TAG_END + "|" + NUMERIC_TAG_PATTERN
+    if not (pattern.startswith(_AT_TAG_START) and pattern.endswith(tail)):
+        return False
+    words = pattern[len(_AT_TAG_START):-len(tail)]
+    return words == class_tag_word().pattern or _LITERAL_WORDS.fullmatch(words) is not None
+
+
 def build_pre_tokenizer(whole_tags: str = "none", class_tags=None):
     """The ``tokenizers`` pre-tokeniser of a ``whole_tags`` mode (``class_tags``: see
     :func:`pre_token_pattern`): the pattern's pieces, then whitespace splits."""
