@@ -13,6 +13,7 @@ import numpy as np
 from ..errors import InputError, UsageError
 from ..tags import Tagset, serialize_each
 from .resolve import ModelRef, as_ref
+from .truncation import TextCut, dropped_tags, tag_ends
 
 
 def unit(x: np.ndarray, dtype=np.float32) -> np.ndarray:
@@ -93,62 +94,54 @@ class Embedder:
             self.max_length, self.dimension = int(model.max_seq_length), embedding_width(model)
         path = self.path
         self.tokenizer = load_tokenizer_json(path) if path is not None and (path / "tokenizer.json").is_file() else None
+        self.cut = TextCut(self.tokenizer, self.max_length)
 
     def texts(self, tagsets: Iterable[Tagset | str | dict]) -> list[str]:
         return serialize_each(tagsets)
 
     def dropped_tags(self, text: str) -> int:
         """How many tags of ``text`` the model's maximum length cuts off (0 when it fits)."""
+        return self._dropped(text)[0]
+
+    def _dropped(self, text: str) -> tuple[int, int]:
+        """(the tags of ``text`` that the maximum length cuts off, its tags); (0, 0) when it fits."""
         if self.tokenizer is None:  # a vocab.txt-only folder: the library truncates silently
-            return 0
-        enc = self.tokenizer.encode(text)
+            return 0, 0
+        ends = tag_ends(text) if self.cut.may_cut(text) else None
+        enc = self.tokenizer.encode(self.cut(text, ends))  # the tokens read come from the tags kept
         if len(enc.ids) <= self.max_length:
-            return 0
-        kept_end = enc.offsets[self.max_length - 2][1]  # last content token kept
-        starts, pos = [], 0
-        for part in _tag_spans(text):
-            starts.append((pos, pos + len(part)))
-            pos += len(part) + 1
-        return sum(1 for _, end in starts if end > kept_end)
+            return 0, 0
+        ends = tag_ends(text) if ends is None else ends
+        return dropped_tags(ends, enc.offsets[self.max_length - 2][1]), len(ends)  # after the last token kept
 
     def embed_texts(self, texts: list[str], *, batch_size: int = 256, progress: bool = False,
                     warn_truncation: bool = True) -> np.ndarray:
+        """The vectors of ``texts``; each is cut to the tags the model can read before it is
+        tokenized (:class:`~tagbert.inference.truncation.TextCut`: the same vector, in time
+        bounded by the model's maximum length), and one warning names each truncated tagset."""
         check_batch_size(batch_size)
         cut: list[int] | None = [] if self.backend == "onnx" else None  # the encoder names what it cut
         if warn_truncation and cut is None:
             self._warn_dropped(texts, range(len(texts)))
         if not texts:
             return np.zeros((0, self.dimension), dtype=np.float32)
+        read = [self.cut(t) for t in texts]
         if self.backend == "onnx":
-            vectors = self.model.encode(texts, batch_size=batch_size, progress=progress, truncated=cut)
+            vectors = self.model.encode(read, batch_size=batch_size, progress=progress, truncated=cut)
             if warn_truncation:
                 self._warn_dropped(texts, sorted(cut))
             return vectors
         # sentence-transformers sorts by length inside encode, so batches carry little padding
-        return self.model.encode(texts, batch_size=batch_size, show_progress_bar=progress,
+        return self.model.encode(read, batch_size=batch_size, show_progress_bar=progress,
                                  convert_to_numpy=True, normalize_embeddings=False).astype(np.float32)
 
     def _warn_dropped(self, texts: list[str], rows) -> None:
         for i in rows:
-            n = self.dropped_tags(texts[i])
+            n, total = self._dropped(texts[i])
             if n:
-                total = len(list(_tag_spans(texts[i])))
                 warnings.warn(f"tagset {i + 1}: {n} of {total} tags dropped (longer than "
                               f"{self.max_length} tokens)", stacklevel=3)
 
     def embed(self, tagsets: Iterable[Tagset | str | dict], **kw) -> np.ndarray:
         return self.embed_texts(self.texts(tagsets), **kw)
 
-
-def _tag_spans(text: str) -> list[str]:
-    """The serialized text split back into its tags (as written, escapes kept)."""
-    from ..tags import split_unescaped
-
-    parts = split_unescaped(text, ";")
-    tags: list[str] = []
-    for part in parts:
-        if "=" in part.replace("\\=", "") or not tags:
-            tags.append(part)
-        else:
-            tags[-1] += ";" + part
-    return tags
