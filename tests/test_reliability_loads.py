@@ -378,6 +378,48 @@ def test_repeated_json_key_with_the_same_value_is_one_tag(capfd):
     assert len(rows) == 3 and rows[0] == rows[1] == rows[2]
 
 
+
+class _Recording:
+    """A ``tokenizers.Tokenizer`` that records the length of every text it is given."""
+
+    def __init__(self, tokenizer, lengths: list[int]):
+        self._tokenizer, self._lengths = tokenizer, lengths
+
+    def __getattr__(self, name):
+        return getattr(self._tokenizer, name)
+
+    def encode(self, text, *args, **kw):
+        self._lengths.append(len(text))
+        return self._tokenizer.encode(text, *args, **kw)
+
+    def encode_batch(self, texts, *args, **kw):
+        self._lengths.extend(map(len, texts))
+        return self._tokenizer.encode_batch(texts, *args, **kw)
+
+
+def test_a_100000_tag_tagset_is_cut_to_what_the_model_reads(tmp_path, capfd, monkeypatch):
+    """The tokenizer is given the tagset's first 512 tags (2 x 256 tokens), not 1.4 MB of text;
+    the warning counts every tag, and both backends give the same vector."""
+    from tagbert.inference import onnx_encoder
+    from tagbert.inference.truncation import TAGS_PER_TOKEN
+
+    lengths: list[int] = []
+    load = onnx_encoder.load_tokenizer_json
+    monkeypatch.setattr(onnx_encoder, "load_tokenizer_json", lambda folder: _Recording(load(folder), lengths))
+    big = tmp_path / "big.txt"
+    big.write_text(";".join(f"k{i}=v{i}" for i in range(100_000)) + "\n", encoding="utf-8")
+    vectors = []
+    for backend in ("onnx", "torch"):
+        capfd.readouterr()
+        out = tmp_path / f"{backend}.npy"
+        assert main(["embed", "-i", str(big), "-o", str(out), "--format", "npy", "--backend", backend]) == 0
+        assert _lines(capfd.readouterr().err) == [
+            "tagbert embed: warning: tagset 1: 99957 of 100000 tags dropped (longer than 256 tokens)"]
+        vectors.append(np.load(out))
+    kept = ";".join(f"k{i}=v{i}" for i in range(TAGS_PER_TOKEN * 256))
+    assert len(kept) in lengths and max(lengths) == len(kept) < big.stat().st_size // 200
+    np.testing.assert_allclose(vectors[0], vectors[1], atol=1e-4)
+
 # -- the Python API ---------------------------------------------------------------------------------
 API_MISUSE = [
     pytest.param((None,), {}, id="none"),
