@@ -79,6 +79,20 @@ class Evaluator:
         return []
 
 
+class RunSetEvaluator(Evaluator):
+    """A suite whose set is built once from a run folder (``build``) and scored for each model
+    (``score``); its results sit under its own name."""
+
+    build = score = None   # staticmethod(build_...(run_dir, data, matcher, *, seed)), staticmethod(..._scores)
+
+    def __init__(self, run_dir, data, matcher: KeyMatcher, *, seed: int = 0):
+        super().__init__()
+        self.set = self.build(run_dir, data, matcher, seed=seed)
+
+    def __call__(self, embed, model=None) -> dict:
+        return {self.name: self.score(embed, self.set)}
+
+
 class Sensitivity(Evaluator):
     """One-edit sensitivity on each named set of bases (``heldout``, ``all``)."""
 

@@ -25,7 +25,7 @@ import numpy as np
 from ..relevance import KeyMatcher
 from ..tags import Tagset, serialize
 from .edits import IRRELEVANT_EDITS, MATCHER_EDITS, MEANINGFUL_EDITS, edit_rng
-from .evaluators import Evaluator, Row
+from .evaluators import Row, RunSetEvaluator
 from .metrics import unit
 from .value_identification import exempt_mask, key_values, value_synonyms
 
@@ -134,17 +134,12 @@ def rank_invariance_scores(embed, inv: InvarianceSet) -> dict:
     return out
 
 
-class RankInvariance(Evaluator):
+class RankInvariance(RunSetEvaluator):
     """The run's held-out tagsets (every source), their meaningful edits and class siblings."""
 
     name = "rank_invariance"
 
-    def __init__(self, run_dir: str | Path, data, matcher: KeyMatcher, *, seed: int = 0):
-        super().__init__()
-        self.set = build_rank_invariance(run_dir, data, matcher, seed=seed)
-
-    def __call__(self, embed, model=None) -> dict:
-        return {"rank_invariance": rank_invariance_scores(embed, self.set)}
+    build, score = staticmethod(build_rank_invariance), staticmethod(rank_invariance_scores)
 
     def rows(self, results: dict) -> list[Row]:
         r = results.get("rank_invariance")

@@ -30,7 +30,7 @@ import numpy as np
 
 from ..relevance import KeyMatcher, class_keys
 from ..tags import Tagset, serialize
-from .evaluators import Evaluator, Row
+from .evaluators import Row, RunSetEvaluator
 from .metrics import unit
 from .poi_retrieval import IRRELEVANT_COUNTS
 
@@ -181,19 +181,14 @@ def value_identification_scores(embed, vs: ValueIdentificationSet, synonyms: dic
     return out
 
 
-class ValueIdentification(Evaluator):
+class ValueIdentification(RunSetEvaluator):
     """The run's held-out tagsets and presets, the shipped presets' class values, the generator."""
 
     name = "value_identification"
     SETTINGS = {"bare": "the class tag alone (with its context tag)",
                 "context": "relevant tags of held-out tagsets and held-out presets"}
 
-    def __init__(self, run_dir: str | Path, data, matcher: KeyMatcher, *, seed: int = 0):
-        super().__init__()
-        self.set = build_value_identification(run_dir, data, matcher, seed=seed)
-
-    def __call__(self, embed, model=None) -> dict:
-        return {"value_identification": value_identification_scores(embed, self.set)}
+    build, score = staticmethod(build_value_identification), staticmethod(value_identification_scores)
 
     def rows(self, results: dict) -> list[Row]:
         out: list[Row] = []
