@@ -117,7 +117,7 @@ def test_fused_graph_is_cached_per_reference_and_rebuilt_for_new_weights(untrain
     enc = TagEncoder.from_pretrained(folder, freeze=False)  # new weights in the same folder
     with torch.no_grad():
         enc.bert.encoder.layer[0].intermediate.dense.weight.mul_(1.5)
-    enc.save_pretrained(folder)
+    enc.save_pretrained(folder, overwrite=True)  # the fixture copy carries no marker
     new = oe.OnnxEncoder(folder)
     assert new.session_graph not in (first.session_graph, new.graph)
     torch_vec = Embedder(folder, backend="torch").embed(["highway=primary", "amenity=cafe;name=x"])
