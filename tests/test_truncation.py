@@ -2,7 +2,9 @@
 :mod:`tagbert.inference.truncation`): the same token ids, the same truncation and the same count
 of dropped tags as the whole text, on every bundled tagset in both text formats and on large
 synthetic tagsets (escapes, long values, SDTagNet's commas), for each pre-tokeniser mode; and the
-same vectors on ONNX and torch. Timings are not tested here (docs/reliability.md has them)."""
+same vectors on ONNX and torch. A cut text is at most ``TextCut.max_chars`` long, which no valid OSM
+tagset reaches (the longest keys and values, every character escaped); a longer one is refused
+before it is tokenized. Timings are not tested here (docs/reliability.md has them)."""
 from __future__ import annotations
 
 import copy
@@ -17,7 +19,9 @@ from tagbert.data.pretokenize import pre_token_pattern
 from tagbert.data.tokenizer import unique_tagsets_with_sources
 from tagbert.inference.embedding import Embedder
 from tagbert.inference.pretrained import pretrained_path
-from tagbert.inference.truncation import TAGS_PER_TOKEN, TextCut, cut_formats, dropped_tags, tag_ends
+from tagbert.errors import TagParseError
+from tagbert.inference.truncation import (MAX_TAG_CHARS, OSM_MAX_CHARS, TAGS_PER_TOKEN, TextCut, cut_formats,
+                                          dropped_tags, tag_ends)
 from tagbert.tags import Tagset, serialize, serialize_sdtagnet
 
 BASE_JSON = json.loads((pretrained_path("tagbert-base") / "tokenizer.json").read_text(encoding="utf-8"))
@@ -173,3 +177,42 @@ def test_vectors_of_cut_texts_equal_those_of_whole_texts_on_onnx_and_torch(bundl
     theirs = torch.embed_texts(texts, warn_truncation=False)
     np.testing.assert_allclose(theirs, torch.model.encode(texts, convert_to_numpy=True), atol=1e-6)
     np.testing.assert_allclose(ours, theirs, atol=1e-4)
+
+
+def _longest_osm_tags(n: int, escaped: str = "\\=;") -> Tagset:
+    """``n`` tags of OSM's longest keys and values, of characters tagbert's text escapes."""
+    return Tagset([(f"{i:04d}" + escaped[i % len(escaped)] * (OSM_MAX_CHARS - 4), "\\" * OSM_MAX_CHARS)
+                   for i in range(n)])
+
+
+def test_no_valid_osm_tagset_reaches_the_bound():
+    """Each tag of the longest keys and values, escaped, with its separator fits MAX_TAG_CHARS in
+    both formats, so the 512 tags a cut keeps fit ``max_chars`` (and come within 1% of it). In
+    SDTagNet's text a key holding ``=`` or ``;`` is no key to its steps (they join the tag to the
+    one before), so there the keys hold backslashes."""
+    tags, sdtagnet_tags = _longest_osm_tags(3 * TAGS_PER_TOKEN * 256), _longest_osm_tags(3 * TAGS_PER_TOKEN * 256, "\\")
+    longest = max(len(serialize(Tagset([tag]))) + 1 for tag in tags.pairs)  # its ";"
+    assert 2 * (2 * OSM_MAX_CHARS + 1) - 4 <= longest <= 2 * (2 * OSM_MAX_CHARS + 1) <= MAX_TAG_CHARS
+    assert max(len(serialize_sdtagnet(Tagset([tag]))) for tag in tags.pairs) <= MAX_TAG_CHARS
+    cut = TextCut(_tokenizer(BASE_JSON), 256)
+    assert cut.max_chars == TAGS_PER_TOKEN * 256 * MAX_TAG_CHARS
+    read = cut.read([serialize(tags), serialize_sdtagnet(sdtagnet_tags)])
+    assert [len(tag_ends(r)) for r in read] == [cut.max_tags] * 2 and max(map(len, read)) <= cut.max_chars
+    assert len(read[0]) > 0.99 * cut.max_chars and len(read[1]) > cut.max_chars / 2
+    assert cut.read([serialize(Tagset(tags.pairs[:cut.max_tags]))]) == [read[0]]  # as many tags as a cut keeps: whole
+
+
+@pytest.mark.parametrize("case", ["one value", "tags of 60 kB", "a special token", "another tokenizer"])
+def test_a_text_longer_than_the_bound_is_refused_before_it_is_tokenized(case):
+    """The bound holds on what is read: the cut of a text, or the whole text where it is not cut."""
+    tok = None if case == "another tokenizer" else _tokenizer(BASE_JSON)
+    cut = TextCut(tok, 8)
+    long = {"one value": "a=" + "word " * 5000, "tags of 60 kB": ";".join(f"k{i}=" + "v" * 60_000 for i in range(20)),
+            "a special token": ";".join(f"k{i}=v" for i in range(5000)) + ";x=[MASK]",
+            "another tokenizer": ";".join(f"k{i}=v" for i in range(5000))}[case]
+    fits = "a=" + "w" * (cut.max_chars - 2)
+    assert cut.read(["a=b", fits]) == ["a=b", fits]
+    with pytest.raises(TagParseError) as e:
+        cut.read(["a=b", fits, long])
+    assert str(e.value).startswith(f"tagset 3: {len(cut(long))} characters, more than the {cut.max_chars} that 16 tags ")
+    assert "255 characters per key and per value" in str(e.value) and "\n" not in str(e.value)

@@ -26,6 +26,19 @@ WordPiece; special tokens matched before normalisation):
 
 The tokenizer splits a text at a special token (``[MASK]``) before it normalises the pieces, so a
 text that holds one is never cut, and neither is any text of another tokenizer (a plain BERT's).
+
+The cut is by tags, so it does not bound the characters of one tag: a value of a million
+characters would be tokenized whole, seconds in the tokenizer's Rust code, which Ctrl-C waits for.
+:meth:`TextCut.read` therefore refuses, before anything is tokenized, a text whose cut is longer
+than :attr:`TextCut.max_chars`, ``TAGS_PER_TOKEN * max_length * MAX_TAG_CHARS`` characters
+(524,288 for tagbert-base's 256 tokens), which no valid OSM tagset reaches. OSM's API allows 255
+characters per key and per value, so one tag's text is at most ``2 * 255 + 1 + 2 * 255 + 1 =
+1022`` characters in tagbert's format (every ``\\``, ``;`` and ``=`` escaped with a backslash, and
+its ``;``) and ``255 + 2 + 255 + 2 = 514`` in SDTagNet's, both within :data:`MAX_TAG_CHARS`; a cut
+text has ``TAGS_PER_TOKEN * max_length`` tags, and a text the cut leaves whole because it has no
+more tags is no longer. A text the cut leaves whole although it has more (another tokenizer, a
+special token in it) is bounded the same on its whole length: it can be refused although OSM
+allows it, where the alternative is to tokenize megabytes for the ``max_length`` tokens read.
 """
 from __future__ import annotations
 
@@ -33,10 +46,15 @@ import bisect
 import json
 import re
 
+from ..errors import TagParseError
 from ..tags import split_unescaped
 
 # the tags kept per token the encoder reads: twice what it needs (each tag is at least one token)
 TAGS_PER_TOKEN = 2
+# the most characters one tag of a valid OSM tagset takes in a text (module docstring): OSM allows
+# OSM_MAX_CHARS per key and per value, escaping at most doubles each, and a separator follows
+OSM_MAX_CHARS = 255
+MAX_TAG_CHARS = 1024
 # Oniguruma's \s (Unicode White_Space); Python's \s would add U+001C..U+001F
 _WHITE_SPACE = "\t\n\v\f\r \x85\xa0\u1680\u2000-\u200a\u2028\u2029\u202f\u205f\u3000"
 SDTAGNET_TAG_START = re.compile(", (?=[^" + _WHITE_SPACE + "=;,\u037e]+: )")
@@ -101,10 +119,12 @@ def cut_formats(tokenizer) -> frozenset[str]:
 
 class TextCut:
     """``cut(text)``: ``text`` or, when it has more than ``2 * max_length`` tags and the tokenizer
-    reads its format the same cut (:func:`cut_formats`), its first ``2 * max_length`` tags."""
+    reads its format the same cut (:func:`cut_formats`), its first ``2 * max_length`` tags;
+    :meth:`read`: the cut of every text, none longer than :attr:`max_chars` characters."""
 
     def __init__(self, tokenizer, max_length: int):
-        self.max_tags = TAGS_PER_TOKEN * max_length
+        self.max_length, self.max_tags = max_length, TAGS_PER_TOKEN * max_length
+        self.max_chars = self.max_tags * MAX_TAG_CHARS  # more than any valid OSM tagset's cut
         self.formats = cut_formats(tokenizer) if tokenizer is not None else frozenset()
         self.special = [] if tokenizer is None else list(tokenizer.get_added_tokens_decoder().values())
 
@@ -126,3 +146,15 @@ class TextCut:
         if is_sdtagnet_text(text):
             return text[:end + 2]  # with its ", "
         return text if is_sdtagnet_text(text[:end]) else text[:end]
+
+    def read(self, texts: list[str]) -> list[str]:
+        """The cut of each text, as the tokenizer is to be given it; a TagParseError names the
+        first (1-based) whose cut is longer than :attr:`max_chars`, before any is tokenized."""
+        cuts = [self(t) for t in texts]
+        for row, text in enumerate(cuts, 1):
+            if len(text) > self.max_chars:
+                raise TagParseError(
+                    f"tagset {row}: {len(text)} characters, more than the {self.max_chars} that {self.max_tags} "
+                    f"tags can take where OSM allows {OSM_MAX_CHARS} characters per key and per value (the "
+                    f"model reads {self.max_length} tokens); shorten its longest values")
+        return cuts
