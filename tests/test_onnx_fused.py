@@ -153,10 +153,12 @@ def test_an_unfusable_model_runs_the_exported_graph(untrained_model, tmp_path, m
 
 
 def test_encode_names_the_tagsets_it_truncated(fused_base, bundled_texts):
-    cut: list[int] = []
+    cut: dict[int, int] = {}
     fused_base.encode(bundled_texts, truncated=cut)
     embedder = Embedder("tagbert-base")
     assert sorted(cut) == [i for i, t in enumerate(bundled_texts) if embedder.dropped_tags(t)] and cut
+    last = embedder.max_length - 2
+    assert all(end == embedder.tokenizer.encode(bundled_texts[i]).offsets[last][1] for i, end in cut.items())
 
 
 @pytest.mark.parametrize("damage", ["truncated", "empty", "foreign"])

@@ -101,43 +101,49 @@ class Embedder:
 
     def dropped_tags(self, text: str) -> int:
         """How many tags of ``text`` the model's maximum length cuts off (0 when it fits)."""
-        return self._dropped(text)[0]
+        return self._dropped(text, self.cut.read([text])[0])[0]
 
-    def _dropped(self, text: str) -> tuple[int, int]:
-        """(the tags of ``text`` that the maximum length cuts off, its tags); (0, 0) when it fits."""
+    def _dropped(self, text: str, read: str) -> tuple[int, int]:
+        """(the tags of ``text`` that the maximum length cuts off, its tags), ``read`` its cut;
+        (0, 0) when it fits."""
         if self.tokenizer is None:  # a vocab.txt-only folder: the library truncates silently
             return 0, 0
-        ends = tag_ends(text) if self.cut.may_cut(text) else None
-        enc = self.tokenizer.encode(self.cut(text, ends))  # the tokens read come from the tags kept
+        enc = self.tokenizer.encode(read)  # the tokens read come from the tags kept
         if len(enc.ids) <= self.max_length:
             return 0, 0
-        ends = tag_ends(text) if ends is None else ends
-        return dropped_tags(ends, enc.offsets[self.max_length - 2][1]), len(ends)  # after the last token kept
+        return self._dropped_after(text, enc.offsets[self.max_length - 2][1])  # the last token kept
+
+    @staticmethod
+    def _dropped_after(text: str, kept_end: int) -> tuple[int, int]:
+        ends = tag_ends(text)
+        return dropped_tags(ends, kept_end), len(ends)
 
     def embed_texts(self, texts: list[str], *, batch_size: int = 256, progress: bool = False,
                     warn_truncation: bool = True) -> np.ndarray:
         """The vectors of ``texts``; each is cut to the tags the model can read before it is
         tokenized (:class:`~tagbert.inference.truncation.TextCut`: the same vector, in time
-        bounded by the model's maximum length), and one warning names each truncated tagset."""
+        bounded by the model's maximum length), and one warning names each truncated tagset. A
+        text whose cut is longer than any valid OSM tagset's is refused before any is tokenized
+        (:meth:`TextCut.read <tagbert.inference.truncation.TextCut.read>`, a TagParseError)."""
         check_batch_size(batch_size)
-        cut: list[int] | None = [] if self.backend == "onnx" else None  # the encoder names what it cut
-        if warn_truncation and cut is None:
-            self._warn_dropped(texts, range(len(texts)))
         if not texts:
             return np.zeros((0, self.dimension), dtype=np.float32)
-        read = [self.cut(t) for t in texts]
+        read = self.cut.read(texts)
         if self.backend == "onnx":
+            cut: dict[int, int] = {}  # the encoder names what it cut, and where the tokens read end
             vectors = self.model.encode(read, batch_size=batch_size, progress=progress, truncated=cut)
             if warn_truncation:
-                self._warn_dropped(texts, sorted(cut))
+                self._warn_dropped((i, *self._dropped_after(texts[i], end)) for i, end in sorted(cut.items()))
             return vectors
+        if warn_truncation:
+            self._warn_dropped((i, *self._dropped(t, r)) for i, (t, r) in enumerate(zip(texts, read)))
         # sentence-transformers sorts by length inside encode, so batches carry little padding
         return self.model.encode(read, batch_size=batch_size, show_progress_bar=progress,
                                  convert_to_numpy=True, normalize_embeddings=False).astype(np.float32)
 
-    def _warn_dropped(self, texts: list[str], rows) -> None:
-        for i in rows:
-            n, total = self._dropped(texts[i])
+    def _warn_dropped(self, dropped: Iterable[tuple[int, int, int]]) -> None:
+        """One warning per (row, tags dropped, tags) of ``dropped`` that drops any."""
+        for i, n, total in dropped:
             if n:
                 warnings.warn(f"tagset {i + 1}: {n} of {total} tags dropped (longer than "
                               f"{self.max_length} tokens)", stacklevel=3)

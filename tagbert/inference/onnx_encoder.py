@@ -232,9 +232,10 @@ class OnnxEncoder:
 
     def encode_chunks(self, texts: list[str], *, batch_size: int = 256, chunk: int | None = None):
         """``(start, vectors, truncated)`` for consecutive chunks of ``texts``, in order (a writer
-        can stream them); ``truncated``: the indices into ``texts`` of the chunk's tagsets that the
-        maximum length cut. The next chunk is tokenized on a thread (the tokenizer releases the
-        GIL) while the current one runs."""
+        can stream them); ``truncated``: for each of the chunk's tagsets that the maximum length
+        cut, its index into ``texts`` and the offset where the last token read ends in it (past
+        which tags are dropped). The next chunk is tokenized on a thread (the tokenizer releases
+        the GIL) while the current one runs."""
         from concurrent.futures import ThreadPoolExecutor
 
         chunk = chunk or self.chunk
@@ -248,13 +249,16 @@ class OnnxEncoder:
                 vectors = np.empty((len(encodings), self.dimension), dtype=np.float32)
                 for rows in length_batches(lengths, batch_size, self.token_budget):
                     vectors[rows] = self._run([encodings[i] for i in rows])
-                truncated = [s + i for i in np.flatnonzero(lengths == self.max_length).tolist() if encodings[i].overflowing]
+                full = np.flatnonzero(lengths == self.max_length).tolist()
+                last = self.max_length - 2  # the token before [SEP]
+                truncated = {s + i: encodings[i].offsets[last][1] for i in full if encodings[i].overflowing}
                 yield s, vectors, truncated
 
     def encode(self, texts: list[str], *, batch_size: int = 256, progress: bool = False,
-               truncated: list[int] | None = None) -> np.ndarray:
-        """The vectors of ``texts``; the indices of those the maximum length cut are appended to
-        ``truncated`` when it is given (no second tokenization is needed to warn about them)."""
+               truncated: dict[int, int] | None = None) -> np.ndarray:
+        """The vectors of ``texts``; the indices of those the maximum length cut, each with where
+        its last token read ends, are added to ``truncated`` when it is given (no second
+        tokenization is needed to warn about them)."""
         out = np.zeros((len(texts), self.dimension), dtype=np.float32)
         if not len(texts):
             return out
@@ -266,7 +270,7 @@ class OnnxEncoder:
         for s, vectors, cut in self.encode_chunks(texts, batch_size=batch_size):
             out[s:s + len(vectors)] = vectors
             if truncated is not None:
-                truncated.extend(cut)
+                truncated.update(cut)
             if bar is not None:
                 bar.update(len(vectors))
         if bar is not None:
