@@ -38,7 +38,9 @@ its ``;``) and ``255 + 2 + 255 + 2 = 514`` in SDTagNet's, both within :data:`MAX
 text has ``TAGS_PER_TOKEN * max_length`` tags, and a text the cut leaves whole because it has no
 more tags is no longer. A text the cut leaves whole although it has more (another tokenizer, a
 special token in it) is bounded the same on its whole length: it can be refused although OSM
-allows it, where the alternative is to tokenize megabytes for the ``max_length`` tokens read.
+allows it, where the alternative is to tokenize megabytes for the ``max_length`` tokens read. So
+can an SDTagNet text whose keys hold whitespace, ``=``, ``;`` or ``,``: its steps read no key there
+and join the tag to the one before, so 512 of their tags can be more of OSM's.
 """
 from __future__ import annotations
 
