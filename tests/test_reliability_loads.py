@@ -420,6 +420,82 @@ def test_a_100000_tag_tagset_is_cut_to_what_the_model_reads(tmp_path, capfd, mon
     assert len(kept) in lengths and max(lengths) == len(kept) < big.stat().st_size // 200
     np.testing.assert_allclose(vectors[0], vectors[1], atol=1e-4)
 
+def _recorded_tokenizer_inputs(monkeypatch) -> list[int]:
+    """The length of every text given to a tokenizer: tagbert's (the ONNX encoder's and the
+    warnings') and, on torch, to ``SentenceTransformer.encode``, which tokenizes what it is given."""
+    from sentence_transformers import SentenceTransformer
+
+    from tagbert.inference import onnx_encoder
+
+    lengths: list[int] = []
+    load, encode = onnx_encoder.load_tokenizer_json, SentenceTransformer.encode
+    monkeypatch.setattr(onnx_encoder, "load_tokenizer_json", lambda folder: _Recording(load(folder), lengths))
+
+    def recorded(self, texts, *args, **kw):
+        lengths.extend(map(len, texts))
+        return encode(self, texts, *args, **kw)
+
+    monkeypatch.setattr(SentenceTransformer, "encode", recorded)
+    return lengths
+
+
+BOUND = 2 * 256 * 1024  # TextCut.max_chars at tagbert-base's 256 tokens
+
+
+def test_one_huge_value_is_refused_before_it_is_tokenized(tmp_path, capfd, monkeypatch):
+    """A tag of one 1.5 MB value is refused in one line on both backends, and no tokenizer is
+    given a text over the bound (it was tokenized whole, twice, while Ctrl-C waited)."""
+    lengths = _recorded_tokenizer_inputs(monkeypatch)
+    huge = tmp_path / "onevalue.txt"
+    huge.write_text("a=" + " ".join(["word"] * 300_000) + "\n", encoding="utf-8")
+    size = huge.stat().st_size - 1
+    for backend in ("onnx", "torch"):
+        out = tmp_path / f"{backend}.npy"
+        _one_line_error(["embed", "-i", huge, "-o", out, "--format", "npy", "--backend", backend], capfd,
+                        f"tagset 1: {size} characters, more than the {BOUND} that 512 tags",
+                        "255 characters per key and per value")
+        assert not out.exists()
+    assert max(lengths, default=0) <= BOUND
+
+
+def test_the_api_refuses_a_tagset_over_the_bound(monkeypatch):
+    """``tagbert.embed`` names the tagset (1-based); 512 tags of 60 kB are refused as one value is."""
+    lengths = _recorded_tokenizer_inputs(monkeypatch)
+    sixty_kb = {f"k{i}": "v" * 60_000 for i in range(512)}
+    for backend, tagsets in (("onnx", [TEXTS[0], "a=" + "word " * 300_000]), ("torch", [TEXTS[0], TEXTS[1], sixty_kb])):
+        with pytest.raises(tagbert.TagParseError) as e:
+            tagbert.embed(tagsets, backend=backend)
+        assert str(e.value).startswith(f"tagset {len(tagsets)}: ") and "255 characters per key" in str(e.value)
+    assert max(lengths, default=0) <= BOUND
+
+
+def test_the_longest_osm_tags_still_embed(tmp_path, capfd, monkeypatch):
+    """600 tags of 255-character keys and values, in letters and in characters that are escaped
+    (the cut keeps 512 of them, within 1% of the bound), embed with the whole text's warning."""
+    from tagbert.inference.onnx_encoder import load_tokenizer_json
+    from tagbert.inference.truncation import dropped_tags, tag_ends
+    from tagbert.tags import serialize
+
+    tokenizer = load_tokenizer_json(tagbert.pretrained_path("tagbert-base"))
+    lengths = _recorded_tokenizer_inputs(monkeypatch)
+    texts = [serialize({f"{i:03d}" + "k" * 252: "v" * 255 for i in range(600)}),
+             serialize({f"{i:04d}" + "\\=;"[i % 3] * 251: "\\" * 255 for i in range(600)})]
+    tagsets = tmp_path / "longest.txt"
+    tagsets.write_text("\n".join(texts) + "\n", encoding="utf-8")
+    want = [f"tagbert embed: warning: tagset {row}: "
+            f"{dropped_tags(tag_ends(t), tokenizer.encode(t).offsets[254][1])} of 600 tags dropped (longer than 256 tokens)"
+            for row, t in enumerate(texts, 1)]
+    vectors = []
+    for backend in ("onnx", "torch"):
+        capfd.readouterr()
+        out = tmp_path / f"{backend}.npy"
+        assert main(["embed", "-i", str(tagsets), "-o", str(out), "--format", "npy", "--backend", backend]) == 0
+        assert _lines(capfd.readouterr().err) == want
+        vectors.append(np.load(out))
+    assert 0.99 * BOUND < max(lengths) <= BOUND
+    np.testing.assert_allclose(vectors[0], vectors[1], atol=1e-4)
+
+
 # -- the Python API ---------------------------------------------------------------------------------
 API_MISUSE = [
     pytest.param((None,), {}, id="none"),
