@@ -10,7 +10,8 @@ be before it is used, and misuse of the Python API is a TagbertError of one line
   a regular file of bounded size (a FIFO or /dev/zero does not block); tokenizer ids fit the
   model's vocabulary; modules.json and the module folders it names agree.
 * Input text: a UTF-8 BOM is not part of the first key, duplicate JSON keys are the same error as
-  in a tag string.
+  in a tag string; a 100,000-tag tagset is cut to what the model reads, and a text longer than any
+  valid OSM tagset's cut (one 1.5 MB value) is refused before any tokenizer sees it.
 
 Only the CLI (``tagbert.cli.main``, or ``python -m tagbert.cli`` where a case could block) and the
 public API (``tagbert.embed``, ``tagbert.TagEncoder``, ``tagbert.pretrained_path``) are used.
