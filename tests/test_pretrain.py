@@ -220,6 +220,16 @@ def _torchrun(run: Path, *extra: str) -> list[str]:
             *pretrain_cmd(run, "--set", "train.max_steps=20", *extra)[1:]]
 
 
+def _ranks_failed(stderr: str) -> str:
+    """A failed torchrun's stderr for the assertion: each rank's first error lines (the rank that
+    crashed first is not the one whose traceback comes last), then the tail."""
+    firsts = []
+    for rank in ("[rank0]", "[rank1]"):
+        lines = [line for line in stderr.splitlines() if line.startswith(rank)]
+        firsts += lines[:25]
+    return "\n".join(firsts) + "\n...\n" + stderr[-2000:]
+
+
 def _copy_inputs(tiny_run, run: Path) -> Path:
     run.mkdir()
     for part in ("tokenizer", "pairs"):
@@ -232,7 +242,7 @@ def two_process_run(tiny_run, tmp_path_factory):
     """An uninterrupted two-process run (both this file's two-process tests read it)."""
     run = _copy_inputs(tiny_run, tmp_path_factory.mktemp("two") / "uninterrupted")
     proc = subprocess.run(_torchrun(run), capture_output=True, text=True, timeout=900)
-    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert proc.returncode == 0, _ranks_failed(proc.stderr)
     return run, proc
 
 
