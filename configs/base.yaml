@@ -35,7 +35,9 @@
 #   32): about 1.5 s per step alone on this 2-core machine, 31 minutes, with 5 minutes of
 #   `tagbert prepare` before it. The same loss uncached (symmetric: a batch of 128 fits in memory
 #   many times over) embeds each text once, in length-sorted chunks: a third of the CPU time per
-#   step, the same loss curve (docs/results.md, issue 35). 2,000 steps were tried and not shipped (docs/history.md).
+#   step, the same loss curve (200 steps: every logged loss within 2.1e-7, docs/results.md, issue 35);
+#   the weights agree to float rounding, not to the byte: `--set train.loss=cached_symmetric` is the
+#   release's exact recipe. 2,000 steps were tried and not shipped (docs/history.md).
 #   train.class_batches (0.3, at 1,200 and 2,400 steps) lifts POI retrieval past 0.95 and costs
 #   invariance to brands and import tags, so it stays off here (docs/history.md, #26 candidates).
 data:

@@ -3,6 +3,8 @@
 #   ./scripts/train_base.sh            # prepare, pretrain, evaluate, then copy into the package
 # configs/base.yaml trains it on a 2-core CPU in at most 100 minutes of wall time (the model card
 # in its folder records the measured time). Extra arguments go to tagbert/pretrain.py.
+# The release was trained with the cached loss; base.yaml now trains the same loss uncached (3x
+# faster, equal to float rounding): add `--set train.loss=cached_symmetric` for the release's bytes.
 source "$(dirname "$0")/_env.sh" baselines
 CONFIG="${CONFIG:-configs/base.yaml}"
 RUN="$(python -c "import sys; from tagbert.config import load_config; print(load_config(sys.argv[1]).data.out_dir)" "$CONFIG")"
