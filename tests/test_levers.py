@@ -190,3 +190,15 @@ def test_the_key_memory_term_reaches_the_loss_from_the_second_step(batch):
     l0, _ = _loss_and_grads(plain, model, other, lab)
     l2, _ = _loss_and_grads(lev, model, other, lab)
     assert lev.last_terms["key_memory"] > 0 and l2 - l0 == pytest.approx(lev.last_terms["key_memory"], rel=1e-4)
+
+
+def test_levers_on_a_plain_loss_name_its_cached_twin():
+    """base.yaml trains the plain symmetric loss (#35); the levers are built on the cached one, and
+    the error says which --set gives the same loss cached."""
+    from tagbert.errors import InputError
+    from tagbert.training.warm_start import levered_loss
+
+    for loss, twin in (("symmetric", "cached_symmetric"), ("plain", "cached")):
+        cfg = load_config("configs/base.yaml", ["train.bare_values=4", f"train.loss={loss}"])
+        with pytest.raises(InputError, match=f"--set train.loss={twin}$"):
+            levered_loss(None, cfg, None, gather=False, symmetric=loss == "symmetric")

@@ -107,7 +107,9 @@ def levered_loss(model, cfg, run, *, gather: bool, symmetric: bool) -> "LeveredC
 
     t = cfg.train
     if not t.loss.startswith("cached"):
-        raise InputError("train.init_hinge, bare_values and key_memory need a cached loss (train.loss: cached...)")
+        twin = "cached" if t.loss == "plain" else f"cached_{t.loss}"   # the same loss, cached
+        raise InputError(f"train.init_hinge, bare_values and key_memory need a cached loss, not train.loss: "
+                         f"{t.loss}; add --set train.loss={twin}")
     return LeveredCachedLoss(model, hinge=t.init_hinge, bare=bare_value_batches(cfg, run.root),
                              bare_weight=t.bare_values_weight, memory=key_memory_of(t), scale=t.scale,
                              mini_batch_size=t.mini_batch_size, gather_across_devices=gather, symmetric=symmetric)
