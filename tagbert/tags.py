@@ -187,14 +187,18 @@ def _escape_value(value: str) -> str:
     # the segment plus every later segment joined with '\;'. That whole part (``tail``) would be
     # misread as a new tag if it has an '=' (every '=' in a value is unescaped) or as an empty
     # part if it is blank; then the ';' is escaped and the segment joins the previous part.
-    tail, rest = segments[-1], ""
+    # Kept as lists and joined once (prepending strings was quadratic in the number of ';'): a
+    # tail joined with '\;' holds a non-blank '\;', and has an '=' when any of its segments has.
+    tail, rest = [segments[-1]], []
+    has_eq, blank = "=" in segments[-1], not segments[-1].strip()
     for seg in reversed(segments[:-1]):
-        if "=" in tail or not tail.strip():
-            tail = seg + "\\;" + tail
+        if has_eq or blank:
+            tail.append(seg)
+            has_eq, blank = has_eq or "=" in seg, False
         else:
-            rest = ";" + tail + rest
-            tail = seg
-    return tail + rest
+            rest.append(";" + "\\;".join(reversed(tail)))
+            tail, has_eq, blank = [seg], "=" in seg, not seg.strip()
+    return "\\;".join(reversed(tail)) + "".join(reversed(rest))
 
 
 def serialize(tags: TagsLike, *, sort: bool = False, rng: random.Random | None = None) -> str:

@@ -339,3 +339,34 @@ def test_split_unescaped_equals_the_character_loop(text, sep, maxsplit):
 
     assert split_unescaped(text, sep, maxsplit) == _loop_split(text, sep, maxsplit)
     assert _unescape(text) == _loop_unescape(text)
+
+
+def _escape_value_prepending(value: str) -> str:
+    """The value escaping as written before it was linear: strings prepended from the right."""
+    if "\\" not in value and ";" not in value:
+        return value
+    segments = value.replace("\\", "\\\\").split(";")
+    tail, rest = segments[-1], ""
+    for seg in reversed(segments[:-1]):
+        if "=" in tail or not tail.strip():
+            tail = seg + "\\;" + tail
+        else:
+            rest = ";" + tail + rest
+            tail = seg
+    return tail + rest
+
+
+def test_value_escaping_is_the_prepending_one_and_linear():
+    """_escape_value gives what the quadratic original gave, on every mix of ';', '=', blanks and
+    backslashes, and a value of 400,000 ';' (4.7 s before) parses back to itself."""
+    from tagbert.tags import _escape_value
+
+    rng = random.Random(0)
+    alphabet = [";", ";", "=", " ", "\\", "a", "b", "\t"]
+    for _ in range(20000):
+        value = "".join(rng.choice(alphabet) for _ in range(rng.randint(1, 14)))
+        assert _escape_value(value) == _escape_value_prepending(value), repr(value)
+    for value in (";", ";;", "a;", ";a", "a;b=c", "a; ;b", "x=1;y", " ; ", "a\\;b"):
+        assert _escape_value(value) == _escape_value_prepending(value), repr(value)
+    big = ";".join(["x"] * 400_000)
+    assert parse(serialize({"a": big})).pairs == (("a", big),)
