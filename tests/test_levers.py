@@ -12,10 +12,11 @@ from tagbert.errors import ConfigError
 from tagbert.relevance import KeyMatcher, class_keys
 from tagbert.tags import parse
 from tagbert.training.bare_values import BareValueBatches, trained_class_values
+from tagbert.training.context_values import ContextValueBatches
 
 M = KeyMatcher.default()
 LEVERS = ("init_from", "init_hinge", "bare_values", "bare_values_weight", "key_memory", "key_memory_weight",
-          "key_memory_start")
+          "key_memory_start", "context_values", "context_negatives", "context_values_weight")
 
 
 def test_levers_are_off_and_left_out_of_saved_configs(tmp_path):
@@ -192,13 +193,111 @@ def test_the_key_memory_term_reaches_the_loss_from_the_second_step(batch):
     assert lev.last_terms["key_memory"] > 0 and l2 - l0 == pytest.approx(lev.last_terms["key_memory"], rel=1e-4)
 
 
-def test_levers_on_a_plain_loss_name_its_cached_twin():
-    """base.yaml trains the plain symmetric loss (#35); the levers are built on the cached one, and
-    the error says which --set gives the same loss cached."""
-    from tagbert.errors import InputError
-    from tagbert.training.warm_start import levered_loss
+def _levers(cfg, **on):
+    from tagbert.training.key_memory import KeyMemory
 
-    for loss, twin in (("symmetric", "cached_symmetric"), ("plain", "cached")):
-        cfg = load_config("configs/base.yaml", ["train.bare_values=4", f"train.loss={loss}"])
-        with pytest.raises(InputError, match=f"--set train.loss={twin}$"):
-            levered_loss(None, cfg, None, gather=False, symmetric=loss == "symmetric")
+    out = {}
+    if "bare" in on:
+        out["bare"] = BareValueBatches(cfg, M, 8, seed=0, values=VALUES)
+    if "context" in on:
+        out["context"] = ContextValueBatches(cfg, M, 4, 2, bases=BASES, seed=0, values=VALUES)
+    if "memory" in on:
+        out["memory"] = KeyMemory(size=16, start=0, scale=10.0)
+    if "hinge" in on:
+        out["hinge"] = 1.0
+    return out
+
+
+VALUES = {"shop": ["bakery", "books", "florist", "kiosk"], "amenity": ["cafe", "bar", "pub"]}
+BASES = [parse(t) for t in ("shop=bakery;wheelchair=yes", "shop=books;level=1", "amenity=cafe;outdoor_seating=yes",
+                            "amenity=pub;wheelchair=no", "amenity=bar", "highway=primary")]
+
+
+@pytest.mark.parametrize("lever", ["hinge", "bare", "context", "memory"])
+def test_each_lever_gives_the_same_loss_and_gradients_plain_or_cached(batch, lever):
+    """base.yaml trains the plain loss (#35): every lever works on it, the same as on the cached loss
+    to float rounding, two steps running (the memory's term counts from its second step)."""
+    from tagbert.training.plain_loss import LengthSortedGroupMaskedMNRL
+    from tagbert.training.warm_start import LeveredCachedLoss, LeveredPlainLoss
+
+    model, feats, labels = batch
+    with torch.no_grad():   # away from the frozen copy the hinge keeps, so that its term is not 0
+        moved = [p.clone() for p in model.parameters()]
+    cfg = load_config("configs/tiny.yaml", ["data.heldout_families=[uk]"])
+    kw = dict(scale=10.0, symmetric=True)
+    plain = LengthSortedGroupMaskedMNRL(model, **kw)
+    cached = LeveredCachedLoss(model, mini_batch_size=2, **_levers(cfg, **{lever: 1}), **kw)
+    uncached = LeveredPlainLoss(model, **_levers(cfg, **{lever: 1}), **kw)
+    with torch.no_grad():
+        for p in model.parameters():
+            p.add_(torch.randn_like(p) * 0.05)
+    try:
+        other = [model.tokenize(["shop=books", "amenity=bar", "landuse=forest", "highway=primary"]),
+                 model.tokenize(["shop=books;name=B", "amenity=bar;name=C", "landuse=forest;name=D", "highway=primary"])]
+        # other values and groups at the second step: the memory's negatives
+        for f, lab in ((feats, labels), (other, labels + 10)):
+            l0, _ = _loss_and_grads(plain, model, f, lab)
+            l1, g1 = _loss_and_grads(cached, model, f, lab)
+            l2, g2 = _loss_and_grads(uncached, model, f, lab)
+            assert l2 == pytest.approx(l1, rel=1e-5, abs=1e-6)
+            assert all(torch.allclose(x, y, rtol=1e-4, atol=1e-5) for x, y in zip(g1, g2))
+        name = {"hinge": "init_hinge", "bare": "bare_values", "context": "context_values", "memory": "key_memory"}[lever]
+        assert uncached.last_terms[name] == pytest.approx(cached.last_terms[name], rel=1e-5, abs=1e-6)
+        assert uncached.last_terms[name] > 0 and l2 - l0 == pytest.approx(uncached.last_terms[name], rel=1e-4)
+        with torch.no_grad():   # the validation loss is the plain one
+            assert float(uncached([dict(f) for f in other], labels + 10)) == pytest.approx(l0, rel=1e-5)
+    finally:
+        with torch.no_grad():
+            for p, m in zip(model.parameters(), moved):
+                p.copy_(m)
+
+
+def test_context_value_batches_swap_only_the_class_value():
+    cfg = load_config("configs/tiny.yaml", ["data.heldout_families=[uk]"])
+    batches = ContextValueBatches(cfg, M, 4, 2, bases=BASES, seed=0, values=VALUES)
+    assert batches.keys == ["amenity", "shop"]
+    for _ in range(20):
+        anchors, columns = batches.draw()
+        n = len(anchors)
+        positives, negatives = [parse(t) for t in columns[:n]], [parse(t) for t in columns[n:]]
+        key = "shop" if "shop" in positives[0] else "amenity"
+        assert n == len([b for b in BASES if key in b]) and len(negatives) == 2 * n
+        for i, (anchor, pos) in enumerate(zip(anchors, positives)):
+            assert M.relevant_subset(parse(anchor)) == pos and 1 <= len(M.irrelevant_subset(parse(anchor))) <= 10
+            for neg in negatives[2 * i:2 * i + 2]:
+                assert neg[key] != pos[key] and neg[key] in VALUES[key]
+                assert {k: v for k, v in neg.items() if k != key} == {k: v for k, v in pos.items() if k != key}
+
+
+def test_the_context_value_loss_masks_a_column_equal_to_the_own_positive():
+    from tagbert.training.context_values import context_value_loss
+
+    a = torch.tensor([[1.0, 0.0], [0.0, 1.0]])
+    cols = torch.tensor([[1.0, 0.0], [0.0, 1.0], [0.0, 1.0], [1.0, 0.0]])
+    texts = ["shop=bakery", "shop=books", "shop=books", "shop=kiosk"]
+    # row 0 meets its positive twice over (columns 0 and 3 hold the same vector) but column 3 is
+    # another text: a negative; row 1's own text at column 2 is masked, not a negative
+    got = context_value_loss(a, cols, texts, 10.0)
+    want = (torch.log1p(torch.exp(torch.tensor(-10.0)) * 2 + 1) + torch.log1p(2 * torch.exp(torch.tensor(-10.0)))) / 2
+    assert float(got) == pytest.approx(float(want), rel=1e-5)
+
+
+def test_context_bases_are_relevant_training_tagsets_outside_the_validation_groups(monkeypatch):
+    from tagbert.evaluation import run_data
+    from tagbert.training.context_values import training_bases
+
+    tagsets = [parse(t) for t in ("shop=bakery;name=A", "shop=bakery;name=B", "shop=books;phone=1", "amenity=cafe",
+                                  "amenity=cafe;name=C", "name=D")]
+    held = [parse("amenity=cafe;name=E")]
+    monkeypatch.setattr(run_data, "load_run", lambda root, matcher: run_data.RunData(tagsets, held))
+    assert training_bases("unused", M) == [parse("shop=bakery"), parse("shop=books")]
+
+
+def test_a_config_turns_the_context_term_on_for_either_loss():
+    from tagbert.training.warm_start import levers_on
+
+    cfg = load_config("configs/base.yaml", ["train.context_values=4"])
+    assert levers_on(cfg.train) and cfg.train.context_negatives == 4
+    assert not levers_on(load_config("configs/base.yaml").train)
+    with pytest.raises(ConfigError):
+        load_config(None, ["train.context_negatives=0"])

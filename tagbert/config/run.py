@@ -55,7 +55,8 @@ class TrainConfig(Checked):
              "logging_steps": AT_LEAST_1, "num_workers": AT_LEAST_0, "class_batches": FRACTION,
              "mixed_precision": one_of("no", "fp16", "bf16"), "init_hinge": AT_LEAST_0,
              "bare_values": AT_LEAST_0, "bare_values_weight": AT_LEAST_0, "key_memory": AT_LEAST_0,
-             "key_memory_weight": AT_LEAST_0}
+             "key_memory_weight": AT_LEAST_0, "context_values": AT_LEAST_0, "context_negatives": AT_LEAST_1,
+             "context_values_weight": AT_LEAST_0}
 
     loss: str = "cached"
     """``cached`` (GradCache: memory set by mini_batch_size) or ``plain`` MNRL, each anchor ->
@@ -119,6 +120,13 @@ class TrainConfig(Checked):
     key_memory_weight: float = 1.0
     key_memory_start: int = -1
     """Step from which the memory term counts (-1: after the warm-up)."""
+    context_values: int = 0
+    """Training tagsets per step in a side term that contrasts each (with generated irrelevant
+    tags) against its relevant tags with one class key set to other values
+    (tagbert/training/context_values.py)."""
+    context_negatives: int = 4
+    """Other values per tagset in the in-context value term."""
+    context_values_weight: float = 1.0
 
 
 @dataclass

@@ -74,12 +74,6 @@ def symmetric_infonce(a: Tensor, p: Tensor, scale: float) -> Tensor:
     return (F.cross_entropy(logits, target) + F.cross_entropy(logits.T, target)) / 2
 
 
-def embed_with_grad(model, texts: list[str]) -> Tensor:
-    features = model.tokenize(texts)
-    features = {k: v.to(model.device) if isinstance(v, Tensor) else v for k, v in features.items()}
-    return model(features)["sentence_embedding"]
-
-
 def bare_value_batches(cfg: RunConfig, run_root: str | Path) -> BareValueBatches | None:
     """The side term's batches of a run, or None when ``train.bare_values`` is 0."""
     if cfg.train.bare_values <= 0:

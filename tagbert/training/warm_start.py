@@ -1,16 +1,17 @@
-"""Warm starts and the side terms of issue 37, around the cached group-masked loss.
+"""Warm starts and the side terms of issue 37, around the group-masked loss, plain or cached.
 
 * ``train.init_from``: training starts from a model folder (``tagbert-base``, a run folder, any
   tagbert model folder) with that model's own tokenizer, instead of a random model of the run's.
   Adapting tagbert-base to one's own region is this with one's own ``data.inputs``.
 * ``train.init_hinge``: a frozen copy of the starting model embeds each step's anchors and
   positives once (no gradient); the term ``mean relu(cos_frozen(a, p) - 1e-4 - cos(a, p))`` keeps
-  each pair at least as close as it started. It reads the cached embeddings, so it adds one frozen
+  each pair at least as close as it started. It reads the step's embeddings, so it adds one frozen
   forward pass of two columns per step and no backward pass.
 * ``train.key_memory``: the per-key memory of :mod:`tagbert.training.key_memory`, read from the
-  cached embeddings like the hinge.
-* ``train.bare_values``: the side term of :mod:`tagbert.training.bare_values`, embedded with
-  gradient (a few dozen short texts) and added to the step's loss.
+  step's embeddings like the hinge.
+* ``train.bare_values`` and ``train.context_values``: the side terms of
+  :mod:`tagbert.training.bare_values` and :mod:`tagbert.training.context_values`, embedded with
+  gradient (a few dozen to a few hundred short texts) and added to the step's loss.
 
 Each term is added only while training (gradients on): the validation loss stays the plain one.
 """
@@ -22,8 +23,10 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor
 
-from .bare_values import embed_with_grad, symmetric_infonce
+from .bare_values import symmetric_infonce
+from .context_values import context_value_loss
 from .loss import CachedGroupMaskedMNRL
+from .plain_loss import LengthSortedGroupMaskedMNRL, embed_by_length
 
 # a pair may fall this far below its frozen cosine for free: the cached mini-batches pad
 # differently from the frozen pass, and a hinge at float noise would push with full gradient
@@ -42,23 +45,60 @@ def initial_model_from(spec: str, max_seq_length: int | None = None):
     return model
 
 
-class LeveredCachedLoss(CachedGroupMaskedMNRL):
-    """:class:`CachedGroupMaskedMNRL` plus the hinge to a frozen copy (``hinge`` > 0) and the
-    bare-value side term (``bare`` a :class:`~tagbert.training.bare_values.BareValueBatches`)."""
+class _SideTerms:
+    """What both levered losses share: the frozen copy for the hinge, the key memory, and the
+    side terms embedded with gradient (bare values, in-context values)."""
 
-    def __init__(self, model, *, hinge: float = 0.0, bare=None, bare_weight: float = 1.0, memory=None, **kwargs):
-        super().__init__(model, **kwargs)
+    def _init_levers(self, model, hinge, bare, bare_weight, memory, context, context_weight) -> None:
         self.hinge, self.bare, self.bare_weight, self.memory = float(hinge), bare, float(bare_weight), memory
-        self._rows = None
+        self.context, self.context_weight = context, float(context_weight)
         # kept out of the module tree: never an optimizer parameter, never saved with the model
         self._frozen = [copy.deepcopy(model).eval().requires_grad_(False)] if self.hinge > 0 else []
-        self._target: Tensor | None = None
         self.last_terms: dict[str, float] = {}
 
+    def _embed(self, texts: list[str], model=None) -> Tensor:
+        model = model or self.model
+        features = {k: v.to(model.device) if isinstance(v, Tensor) else v for k, v in model.preprocess(texts).items()}
+        return embed_by_length(model, [features])[0]
+
+    def _memory_rows(self, sentence_features, labels):
+        return (self.memory.rows(self.model.tokenizer, sentence_features[0]["input_ids"]),
+                torch.as_tensor(labels).long().reshape(len(labels), -1)[:, 0])
+
+    def _hinge_term(self, target: Tensor, a: Tensor, p: Tensor) -> Tensor:
+        hinge = self.hinge * F.relu(target.to(a.device) - HINGE_SLACK - F.cosine_similarity(a, p, dim=-1)).mean()
+        self.last_terms["init_hinge"] = float(hinge.detach())
+        return hinge
+
+    def _side_loss(self, loss: Tensor) -> Tensor:
+        """``loss`` plus the bare-value and in-context value terms (while training)."""
+        if self.bare is not None and self.bare_weight > 0:
+            anchors, positives = self.bare.draw()
+            side = symmetric_infonce(self._embed(anchors), self._embed(positives), self.scale)
+            self.last_terms["bare_values"] = float(side.detach())
+            loss = loss + self.bare_weight * side
+        if self.context is not None and self.context_weight > 0:
+            anchors, columns = self.context.draw()
+            side = context_value_loss(self._embed(anchors), self._embed(columns), columns, self.scale)
+            self.last_terms["context_values"] = float(side.detach())
+            loss = loss + self.context_weight * side
+        return loss
+
+
+class LeveredCachedLoss(_SideTerms, CachedGroupMaskedMNRL):
+    """:class:`CachedGroupMaskedMNRL` plus the hinge to a frozen copy (``hinge`` > 0), the key
+    memory and the side terms (``bare``, ``context``: their batches)."""
+
+    def __init__(self, model, *, hinge: float = 0.0, bare=None, bare_weight: float = 1.0, memory=None,
+                 context=None, context_weight: float = 1.0, **kwargs):
+        super().__init__(model, **kwargs)
+        self._init_levers(model, hinge, bare, bare_weight, memory, context, context_weight)
+        self._rows = None
+        self._target: Tensor | None = None
+
     def _frozen_cosines(self, sentence_features) -> Tensor:
-        frozen = self._frozen[0]
         with torch.no_grad():
-            a, p = (frozen({k: v for k, v in f.items()})["sentence_embedding"] for f in sentence_features[:2])
+            a, p = (self._frozen[0](dict(f))["sentence_embedding"] for f in sentence_features[:2])
         return F.cosine_similarity(a, p, dim=-1)
 
     def forward(self, sentence_features, labels: Tensor) -> Tensor:
@@ -66,17 +106,10 @@ class LeveredCachedLoss(CachedGroupMaskedMNRL):
         training = torch.is_grad_enabled()
         self._target = self._frozen_cosines(sentence_features) if training and self._frozen else None
         if training and self.memory is not None:
-            self._rows = (self.memory.rows(self.model.tokenizer, sentence_features[0]["input_ids"]),
-                          torch.as_tensor(labels).long().reshape(len(labels), -1)[:, 0])
+            self._rows = self._memory_rows(sentence_features, labels)
         loss = super().forward(sentence_features, labels)
         self._target, self._rows = None, None
-        if training and self.bare is not None and self.bare_weight > 0:
-            anchors, positives = self.bare.draw()
-            side = symmetric_infonce(embed_with_grad(self.model, anchors), embed_with_grad(self.model, positives),
-                                     self.scale)
-            self.last_terms["bare_values"] = float(side.detach())
-            loss = loss + self.bare_weight * side
-        return loss
+        return self._side_loss(loss) if training else loss
 
     def calculate_loss(self, reps, labels=None, *, with_backward: bool = False) -> Tensor:
         total = super().calculate_loss(reps, labels, with_backward=with_backward)
@@ -84,10 +117,8 @@ class LeveredCachedLoss(CachedGroupMaskedMNRL):
             return total
         a, p = torch.cat(reps[0]), torch.cat(reps[1])
         if self._target is not None:
-            drop = self._target.to(a.device) - HINGE_SLACK - F.cosine_similarity(a, p, dim=-1)
-            hinge = self.hinge * F.relu(drop).mean()
+            hinge = self._hinge_term(self._target, a, p)
             hinge.backward()   # into the cached embeddings' gradients, beside the main loss's
-            self.last_terms["init_hinge"] = float(hinge.detach())
             total = total + hinge.detach()
         if self._rows is not None:
             rows, groups = self._rows
@@ -100,24 +131,56 @@ class LeveredCachedLoss(CachedGroupMaskedMNRL):
         return total
 
 
-def levered_loss(model, cfg, run, *, gather: bool, symmetric: bool) -> "LeveredCachedLoss":
-    """The cached loss with the side terms the config turns on (init_hinge, bare_values, key_memory)."""
-    from ..errors import InputError
+class LeveredPlainLoss(_SideTerms, LengthSortedGroupMaskedMNRL):
+    """The plain loss (:class:`~tagbert.training.plain_loss.LengthSortedGroupMaskedMNRL`) with the
+    same levers as :class:`LeveredCachedLoss`: one forward with gradient, so each term is read from
+    the embeddings directly. The same loss value and gradients as the cached one, to float rounding."""
+
+    def __init__(self, model, *, hinge: float = 0.0, bare=None, bare_weight: float = 1.0, memory=None,
+                 context=None, context_weight: float = 1.0, **kwargs):
+        super().__init__(model, **kwargs)
+        self._init_levers(model, hinge, bare, bare_weight, memory, context, context_weight)
+
+    def forward(self, sentence_features, labels: Tensor) -> Tensor:
+        sentence_features = list(sentence_features)
+        emb = embed_by_length(self.model, sentence_features, self.token_budget)
+        loss = self.compute_loss_from_embeddings(emb, labels)
+        if not torch.is_grad_enabled():
+            return loss
+        a, p = emb[0], emb[1]
+        if self._frozen:
+            with torch.no_grad():
+                fa, fp = embed_by_length(self._frozen[0], sentence_features[:2], self.token_budget)
+            loss = loss + self._hinge_term(F.cosine_similarity(fa, fp, dim=-1), a, p)
+        if self.memory is not None:
+            rows, groups = self._memory_rows(sentence_features, labels)
+            term = self.memory.term(a, p, rows, groups.to(a.device))
+            if term is not None:
+                self.last_terms["key_memory"] = float(term.detach())
+                loss = loss + term
+            self.memory.push(p, rows, groups)
+        return self._side_loss(loss)
+
+
+def levered_loss(model, cfg, run, *, gather: bool, symmetric: bool):
+    """The configured loss (plain or cached) with the terms the config turns on (init_hinge,
+    bare_values, key_memory, context_values)."""
     from .bare_values import bare_value_batches
+    from .context_values import context_value_batches
 
     t = cfg.train
-    if not t.loss.startswith("cached"):
-        twin = "cached" if t.loss == "plain" else f"cached_{t.loss}"   # the same loss, cached
-        raise InputError(f"train.init_hinge, bare_values and key_memory need a cached loss, not train.loss: "
-                         f"{t.loss}; add --set train.loss={twin}")
-    return LeveredCachedLoss(model, hinge=t.init_hinge, bare=bare_value_batches(cfg, run.root),
-                             bare_weight=t.bare_values_weight, memory=key_memory_of(t), scale=t.scale,
-                             mini_batch_size=t.mini_batch_size, gather_across_devices=gather, symmetric=symmetric)
+    levers = dict(hinge=t.init_hinge, bare=bare_value_batches(cfg, run.root), bare_weight=t.bare_values_weight,
+                  memory=key_memory_of(t), context=context_value_batches(cfg, run.root),
+                  context_weight=t.context_values_weight, scale=t.scale, gather_across_devices=gather,
+                  symmetric=symmetric)
+    if t.loss.startswith("cached"):
+        return LeveredCachedLoss(model, mini_batch_size=t.mini_batch_size, **levers)
+    return LeveredPlainLoss(model, **levers)
 
 
 def levers_on(t) -> bool:
     """Whether a train config turns on a term of this module."""
-    return t.init_hinge > 0 or t.bare_values > 0 or t.key_memory > 0
+    return t.init_hinge > 0 or t.bare_values > 0 or t.key_memory > 0 or t.context_values > 0
 
 
 def key_memory_of(t):
