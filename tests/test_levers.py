@@ -269,6 +269,36 @@ def test_context_value_batches_swap_only_the_class_value():
                 assert {k: v for k, v in neg.items() if k != key} == {k: v for k, v in pos.items() if k != key}
 
 
+def test_context_roads_swap_the_road_class_and_move_a_number_to_a_neighbour():
+    from tagbert.training import context_values
+
+    cfg = load_config("configs/tiny.yaml", ["data.heldout_families=[uk]"])
+    roads = [parse(f"highway={h};lanes={n};surface=asphalt") for h in ("primary", "residential") for n in range(1, 4)]
+    roads += [parse("highway=path")]
+    old, context_values.ROAD_MIN_COUNT = context_values.ROAD_MIN_COUNT, 2
+    try:
+        batches = ContextValueBatches(cfg, M, 8, 1, bases=roads + BASES, seed=0, values=VALUES, roads=True)
+        off = ContextValueBatches(cfg, M, 8, 1, bases=roads + BASES, seed=0, values=VALUES)
+    finally:
+        context_values.ROAD_MIN_COUNT = old
+    assert batches.values["highway"] == ["primary", "residential"] and "highway" not in off.keys
+    while True:
+        anchors, columns = batches.draw()
+        if "highway" in parse(columns[0]) and "shop" not in parse(columns[0]):
+            break
+    n, at = len(anchors), len(anchors)
+    assert n == 7   # BASES' highway=primary too; highway=path is below the count
+    for pos in (parse(t) for t in columns[:n]):
+        swap = parse(columns[at])
+        assert swap["highway"] in ("primary", "residential") and swap["highway"] != pos["highway"]
+        at += 1
+        if "lanes" in pos:   # one number moved to a neighbour, where the road has one
+            moved = parse(columns[at])
+            assert moved["highway"] == pos["highway"] and abs(int(moved["lanes"]) - int(pos["lanes"])) == 1
+            at += 1
+    assert at == len(columns)
+
+
 def test_the_context_value_loss_masks_a_column_equal_to_the_own_positive():
     from tagbert.training.context_values import context_value_loss
 

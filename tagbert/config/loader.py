@@ -108,7 +108,8 @@ def from_dict(cls: type[T], data: dict, path: str = "") -> T:
 # the bytes it wrote before they existed (the issue 37 levers)
 OMITTED_AT_DEFAULT = {"train": {"init_from": "", "init_hinge": 0.0, "bare_values": 0, "bare_values_weight": 1.0,
                                 "key_memory": 0, "key_memory_weight": 1.0, "key_memory_start": -1,
-                                "context_values": 0, "context_negatives": 4, "context_values_weight": 1.0}}
+                                "context_values": 0, "context_negatives": 4, "context_values_weight": 1.0,
+                                "context_roads": False}}
 
 
 def to_dict(cfg: Any) -> dict:

@@ -127,6 +127,9 @@ class TrainConfig(Checked):
     context_negatives: int = 4
     """Other values per tagset in the in-context value term."""
     context_values_weight: float = 1.0
+    context_roads: bool = False
+    """The in-context value term also swaps ``highway`` and moves one number of each tagset to a
+    neighbour (``lanes=2`` -> ``3``), so that class values do not crowd out road attributes."""
 
 
 @dataclass

@@ -13,6 +13,12 @@ nothing teaches the encoder to keep it heard. Here each row's
 * hard negatives are the positive with the key at ``negatives`` other values, drawn uniformly over
   the key's values (near-synonyms of the own value left out).
 
+With ``roads`` (``train.context_roads``), ``highway`` is one more key (its values: those of at
+least :data:`ROAD_MIN_COUNT` bases), and every base with a number among its relevant tags
+(``lanes=2``, ``maxspeed=50``, ``capacity=20``) gets one more negative with one such number moved to
+a neighbour (:func:`~tagbert.data.value_draws.neighbor_number`): a term that only contrasted class
+values would let the numbers of a road fade (measured: docs/history.md).
+
 The term is InfoNCE of each anchor over every positive and negative of the step at ``train.scale``;
 a column whose text is the anchor's own positive text (two bases can differ only in the key) is
 masked. The bases are the relevant subsets of the run's tagsets outside its validation groups, and
@@ -22,6 +28,7 @@ so the held-out suites stay unseen.
 from __future__ import annotations
 
 import random
+from collections import Counter
 from pathlib import Path
 
 import torch
@@ -31,6 +38,9 @@ from torch import Tensor
 from ..config import RunConfig
 from ..relevance import KeyMatcher
 from ..tags import Tagset, serialize
+
+ROAD_KEY = "highway"
+ROAD_MIN_COUNT = 20
 
 
 def training_bases(run_root: str | Path, matcher: KeyMatcher) -> list[Tagset]:
@@ -47,12 +57,17 @@ class ContextValueBatches:
     """Draws the term's texts, one step at a time (``seed``: a stream of its own)."""
 
     def __init__(self, cfg: RunConfig, matcher: KeyMatcher, size: int, negatives: int, *, bases,
-                 seed: int = 0, values=None):
+                 seed: int = 0, values=None, roads: bool = False):
         from ..evaluation.value_identification import value_synonyms
         from ..synth.irrelevant import IrrelevantTagGenerator
         from .bare_values import trained_class_values
 
-        values = values if values is not None else trained_class_values(cfg, matcher)
+        values = dict(values if values is not None else trained_class_values(cfg, matcher))
+        bases = list(bases)
+        if roads:
+            counts = Counter(b[ROAD_KEY] for b in bases if ROAD_KEY in b)
+            values[ROAD_KEY] = [v for v, n in counts.most_common() if n >= ROAD_MIN_COUNT]
+        self.roads = roads
         self.values = {k: vs for k, vs in values.items() if len(vs) >= 2}
         known = {k: set(vs) for k, vs in self.values.items()}
         self.by_key: dict[str, list[Tagset]] = {}
@@ -72,6 +87,16 @@ class ContextValueBatches:
         pool = [v for v in self.values[key] if v != own and frozenset((own, v)) not in pairs]
         return self.rng.sample(pool, min(self.negatives, len(pool)))
 
+    def _number_edit(self, b: Tagset) -> list[str]:
+        from ..data.value_draws import neighbor_number
+
+        numbers = [(k, v) for k, v in b.pairs if neighbor_number(v, self.rng) is not None]
+        if not numbers:
+            return []
+        key, value = self.rng.choice(numbers)
+        moved = neighbor_number(value, self.rng)
+        return [serialize(Tagset([(k, moved if k == key else x) for k, x in b.pairs]))]
+
     def draw(self) -> tuple[list[str], list[str]]:
         """``(anchors, columns)``: row i's positive is ``columns[i]``; the rest are negatives."""
         from ..evaluation.value_identification import draw_count, draw_irrelevant
@@ -87,6 +112,8 @@ class ContextValueBatches:
             positives.append(serialize(b))
             negatives += [serialize(Tagset([(k, v if k == key else x) for k, x in b.pairs]))
                           for v in self._others(key, b[key])]
+            if self.roads:
+                negatives += self._number_edit(b)
         return anchors, positives + negatives
 
 
@@ -108,4 +135,5 @@ def context_value_batches(cfg: RunConfig, run_root: str | Path) -> ContextValueB
 
     matcher = run_matcher(run_root)
     return ContextValueBatches(cfg, matcher, cfg.train.context_values, cfg.train.context_negatives,
-                               bases=training_bases(run_root, matcher), seed=cfg.train.seed)
+                               bases=training_bases(run_root, matcher), seed=cfg.train.seed,
+                               roads=cfg.train.context_roads)
