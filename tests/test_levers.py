@@ -331,3 +331,23 @@ def test_a_config_turns_the_context_term_on_for_either_loss():
     assert not levers_on(load_config("configs/base.yaml").train)
     with pytest.raises(ConfigError):
         load_config(None, ["train.context_negatives=0"])
+
+
+def test_the_side_terms_are_logged_as_their_means_since_the_last_log(batch):
+    from types import SimpleNamespace
+
+    from tagbert.training.warm_start import LeveredPlainLoss
+
+    model, feats, labels = batch
+    cfg = load_config("configs/tiny.yaml", ["data.heldout_families=[uk]"])
+    lev = LeveredPlainLoss(model, scale=10.0, symmetric=True, **_levers(cfg, bare=1, context=1))
+    seen = []
+    for _ in range(2):
+        lev([dict(f) for f in feats], labels)
+        seen.append(dict(lev.last_terms))
+    state = SimpleNamespace(log_history=[{"loss": 1.0, "step": 2}])
+    lev.log_callback().on_log(None, state, None, logs={"loss": 1.0})
+    row = state.log_history[-1]
+    for name in ("bare_values", "context_values"):
+        assert row[f"loss_{name}"] == pytest.approx((seen[0][name] + seen[1][name]) / 2)
+    assert lev.pop_term_means() == {}   # counted from the last log on

@@ -90,8 +90,7 @@ def pretrain(cfg: RunConfig, *, resume: bool = False, progress: bool = True, ove
 
 
 def _check_run(cfg: RunConfig, run: RunFolder, world: int, resume: bool) -> Path | None:
-    """Inputs are there, the batch splits over the processes; with ``resume``, the checkpoint to
-    resume from. A run that fails here prints only the error line."""
+    """Inputs are there, the batch splits over the processes; with ``resume``, the checkpoint to resume from."""
     t = cfg.train
     if t.batch_size % world:
         raise InputError(f"train.batch_size={t.batch_size} must divide evenly over {world} processes")
@@ -187,8 +186,7 @@ def build_trainer(cfg: RunConfig, run: RunFolder, *, world: int = 1, is_main: bo
 
     model = _initial_model(cfg, run, world, is_main, state)
     train_ds, val_ds = _datasets(cfg, run, world)
-    # a fixed widget example for the checkpoints' generated cards, so sentence-transformers does
-    # not sample one with its own progress bar (shown even with --no-progress)
+    # a fixed widget example for the checkpoints' cards (else one is sampled, with a progress bar)
     model.model_card_data.widget = [{"source_sentence": "highway=primary;lanes=2;oneway=yes",
                                      "sentences": ["highway=primary;lanes=2;oneway=yes;name=Mannerheimintie",
                                                    "highway=primary;lanes=3;oneway=yes"]}]
@@ -199,9 +197,11 @@ def build_trainer(cfg: RunConfig, run: RunFolder, *, world: int = 1, is_main: bo
         from .sampler import with_class_batches
 
         trainer_cls = with_class_batches(SentenceTransformerTrainer, cfg.train.class_batches)
+    loss = build_loss(model, cfg, world, run)   # issue 37's side terms log themselves beside the loss
+    callbacks = [loss.log_callback(), *callbacks] if hasattr(loss, "log_callback") else list(callbacks)
     trainer = trainer_cls(model=model, args=args, train_dataset=train_ds, eval_dataset=val_ds,
                           evaluator=_evaluator(run, cfg) if val_ds is not None else None,
-                          loss=build_loss(model, cfg, world, run), callbacks=list(callbacks))
+                          loss=loss, callbacks=callbacks)
     return trainer, model, val_ds is not None
 
 

@@ -55,6 +55,33 @@ class _SideTerms:
         # kept out of the module tree: never an optimizer parameter, never saved with the model
         self._frozen = [copy.deepcopy(model).eval().requires_grad_(False)] if self.hinge > 0 else []
         self.last_terms: dict[str, float] = {}
+        self._sums: dict[str, list[float]] = {}   # term -> [sum, steps] since the last log
+
+    def _record(self, name: str, value: Tensor) -> None:
+        self.last_terms[name] = float(value.detach())
+        total = self._sums.setdefault(name, [0.0, 0])
+        total[0] += self.last_terms[name]
+        total[1] += 1
+
+    def pop_term_means(self) -> dict[str, float]:
+        """Each term's mean over the steps since the last call (what the trainer's log shows)."""
+        out = {f"loss_{k}": s / n for k, (s, n) in self._sums.items() if n}
+        self._sums = {}
+        return out
+
+    def log_callback(self):
+        """A callback that adds each term's mean since the last log to the logged row
+        (``loss_context_values``, ...), so that ``train_log.jsonl`` shows them beside the loss."""
+        from transformers import TrainerCallback
+
+        loss = self
+
+        class SideTerms(TrainerCallback):
+            def on_log(self, args, state, control, logs=None, **kwargs):
+                if logs and "loss" in logs and state.log_history:
+                    state.log_history[-1].update(loss.pop_term_means())
+
+        return SideTerms()
 
     def _embed(self, texts: list[str], model=None) -> Tensor:
         model = model or self.model
@@ -67,7 +94,7 @@ class _SideTerms:
 
     def _hinge_term(self, target: Tensor, a: Tensor, p: Tensor) -> Tensor:
         hinge = self.hinge * F.relu(target.to(a.device) - HINGE_SLACK - F.cosine_similarity(a, p, dim=-1)).mean()
-        self.last_terms["init_hinge"] = float(hinge.detach())
+        self._record("init_hinge", hinge)
         return hinge
 
     def _side_loss(self, loss: Tensor) -> Tensor:
@@ -75,12 +102,12 @@ class _SideTerms:
         if self.bare is not None and self.bare_weight > 0:
             anchors, positives = self.bare.draw()
             side = symmetric_infonce(self._embed(anchors), self._embed(positives), self.scale)
-            self.last_terms["bare_values"] = float(side.detach())
+            self._record("bare_values", side)
             loss = loss + self.bare_weight * side
         if self.context is not None and self.context_weight > 0:
             anchors, columns = self.context.draw()
             side = context_value_loss(self._embed(anchors), self._embed(columns), columns, self.scale)
-            self.last_terms["context_values"] = float(side.detach())
+            self._record("context_values", side)
             loss = loss + self.context_weight * side
         return loss
 
@@ -125,7 +152,7 @@ class LeveredCachedLoss(_SideTerms, CachedGroupMaskedMNRL):
             term = self.memory.term(a, p, rows, groups.to(a.device))
             if term is not None:
                 term.backward()
-                self.last_terms["key_memory"] = float(term.detach())
+                self._record("key_memory", term)
                 total = total + term.detach()
             self.memory.push(p, rows, groups)
         return total
@@ -156,7 +183,7 @@ class LeveredPlainLoss(_SideTerms, LengthSortedGroupMaskedMNRL):
             rows, groups = self._memory_rows(sentence_features, labels)
             term = self.memory.term(a, p, rows, groups.to(a.device))
             if term is not None:
-                self.last_terms["key_memory"] = float(term.detach())
+                self._record("key_memory", term)
                 loss = loss + term
             self.memory.push(p, rows, groups)
         return self._side_loss(loss)
