@@ -525,3 +525,16 @@ def test_api_batch_sizes_give_the_same_vectors():
     for bs in (1, 2, 1000):
         np.testing.assert_allclose(tagbert.embed(TEXTS, batch_size=bs), ref, atol=1e-5)
     assert np.abs(ref).sum(1).min() > 0
+
+
+@pytest.mark.parametrize("content", ["{}", '{"added_tokens": []}', "not json at all"])
+def test_a_damaged_run_tokenizer_is_one_line_in_pretrain(content, tmp_path, capfd):
+    """A run folder's tokenizer.json that transformers cannot read (found by the Ctrl-C test,
+    whose fake run has '{}' there: a KeyError traceback) names the file in one line."""
+    run = tmp_path / "run"
+    for part, text in (("tokenizer/tokenizer.json", content), ("pairs/train-00000.parquet", "{}")):
+        (run / part).parent.mkdir(parents=True, exist_ok=True)
+        (run / part).write_text(text)
+    (run / "ok.yaml").write_text(f"data:\n  out_dir: {run}\n")
+    _one_line_error(["pretrain", "--config", run / "ok.yaml", "--no-progress"], capfd,
+                    run / "tokenizer" / "tokenizer.json", "not a readable tokenizer", "'tagbert tokenizer'")

@@ -215,16 +215,13 @@ def _train_model(tagsets_path, kinds: bytearray, cfg: TokenizerConfig, batch_row
 
 
 def _fast_tokenizer(tok):
-    """The trained ``tokenizers.Tokenizer`` with BERT's [CLS] ... [SEP] template, as the
-    ``transformers`` fast tokenizer that is saved."""
+    """The trained tokenizer with BERT's [CLS] ... [SEP] template, as the fast tokenizer that is saved."""
     from tokenizers import processors
     from transformers import PreTrainedTokenizerFast
 
     cls_id, sep_id = tok.token_to_id("[CLS]"), tok.token_to_id("[SEP]")
-    tok.post_processor = processors.TemplateProcessing(
-        single="[CLS] $A [SEP]", pair="[CLS] $A [SEP] $B:1 [SEP]:1",
-        special_tokens=[("[CLS]", cls_id), ("[SEP]", sep_id)],
-    )
+    tok.post_processor = processors.TemplateProcessing(single="[CLS] $A [SEP]", pair="[CLS] $A [SEP] $B:1 [SEP]:1",
+                                                       special_tokens=[("[CLS]", cls_id), ("[SEP]", sep_id)])
     return PreTrainedTokenizerFast(
         tokenizer_object=tok, unk_token="[UNK]", pad_token="[PAD]", cls_token="[CLS]",
         sep_token="[SEP]", mask_token="[MASK]", model_max_length=512,
@@ -256,8 +253,7 @@ def _measure_rows(fast, rows, *, per_source: bool) -> tuple["_Measure", dict[str
 
 
 class _Measure:
-    """:func:`measure` over batches of token ids: lengths are kept (4 bytes a tagset), the ids
-    are not."""
+    """:func:`measure` over batches of token ids: lengths are kept (4 bytes a tagset), the ids are not."""
 
     def __init__(self, tokenizer):
         from array import array
@@ -284,8 +280,7 @@ class _Measure:
 
 
 def measure(tokenizer, texts: list[str]) -> dict:
-    """[UNK] rate (share of non-special tokens that are [UNK]) and tokens per tagset (with
-    [CLS]/[SEP]), so sequence-length settings can be chosen from data."""
+    """[UNK] rate (of non-special tokens) and tokens per tagset (with [CLS]/[SEP]), to choose lengths by."""
     m = _Measure(tokenizer)
     m.add(tokenizer(texts, add_special_tokens=True, verbose=False)["input_ids"])
     return m.result()
@@ -297,4 +292,9 @@ def load_tokenizer(path: str | Path):
     p = Path(path)
     if not (p / TOKENIZER_FILE).is_file():
         raise InputError(f"{p}: not a tokenizer folder (no {TOKENIZER_FILE}); run 'tagbert tokenizer' first")
-    return AutoTokenizer.from_pretrained(str(p))
+    try:   # a damaged file (KeyError 'added_tokens', a tokenizers parse error) is one line, not a traceback
+        return AutoTokenizer.from_pretrained(str(p))
+    except Exception as e:  # noqa: BLE001  (transformers and tokenizers raise many types)
+        why = f"{type(e).__name__}: {(str(e).strip().splitlines() or [''])[0][:200]}"
+        raise InputError(f"{p / TOKENIZER_FILE}: not a readable tokenizer ({why}); "
+                         f"rebuild it with 'tagbert tokenizer'") from None
