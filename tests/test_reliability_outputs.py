@@ -275,9 +275,14 @@ def test_long_values_are_cut_in_error_messages(small, tmp_path, capfd):
 
 
 # -- 3. interrupts, full disks, non-UTF-8 paths -------------------------------------------------------
+# The child starts as a user's shell starts a command: SIGINT unblocked, with Python's handler.
+# In the full suite something in the pytest process (not found) left children that ignored it:
+# the interrupt never came, and the commands ran to their end (CI, 2026-12-22).
 SIGINT_WHEN = textwrap.dedent("""
     import os, signal, sys, threading, time
     from pathlib import Path
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     from tagbert.cli import main
 
     watch, delay = Path(sys.argv[1]), float(sys.argv[2])
