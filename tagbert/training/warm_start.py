@@ -83,10 +83,12 @@ class _SideTerms:
 
         return SideTerms()
 
-    def _embed(self, texts: list[str], model=None) -> Tensor:
-        model = model or self.model
-        features = {k: v.to(model.device) if isinstance(v, Tensor) else v for k, v in model.preprocess(texts).items()}
-        return embed_by_length(model, [features])[0]
+    def _embed(self, *columns: list[str]) -> list[Tensor]:
+        """Each column of texts embedded with gradient, all in one length-sorted pass."""
+        device = self.model.device
+        features = [{k: v.to(device) if isinstance(v, Tensor) else v for k, v in self.model.preprocess(texts).items()}
+                    for texts in columns]
+        return embed_by_length(self.model, features)
 
     def _memory_rows(self, sentence_features, labels):
         return (self.memory.rows(self.model.tokenizer, sentence_features[0]["input_ids"]),
@@ -101,12 +103,12 @@ class _SideTerms:
         """``loss`` plus the bare-value and in-context value terms (while training)."""
         if self.bare is not None and self.bare_weight > 0:
             anchors, positives = self.bare.draw()
-            side = symmetric_infonce(self._embed(anchors), self._embed(positives), self.scale)
+            side = symmetric_infonce(*self._embed(anchors, positives), self.scale)
             self._record("bare_values", side)
             loss = loss + self.bare_weight * side
         if self.context is not None and self.context_weight > 0:
             anchors, columns = self.context.draw()
-            side = context_value_loss(self._embed(anchors), self._embed(columns), columns, self.scale)
+            side = context_value_loss(*self._embed(anchors, columns), columns, self.scale)
             self._record("context_values", side)
             loss = loss + self.context_weight * side
         return loss
