@@ -16,7 +16,8 @@ from tagbert.training.context_values import ContextValueBatches
 
 M = KeyMatcher.default()
 LEVERS = ("init_from", "init_hinge", "bare_values", "bare_values_weight", "key_memory", "key_memory_weight",
-          "key_memory_start", "context_values", "context_negatives", "context_values_weight")
+          "key_memory_start", "context_values", "context_negatives", "context_values_weight", "context_roads",
+          "context_alike")
 
 
 def test_levers_are_off_and_left_out_of_saved_configs(tmp_path):
@@ -331,6 +332,36 @@ def test_a_config_turns_the_context_term_on_for_either_loss():
     assert not levers_on(load_config("configs/base.yaml").train)
     with pytest.raises(ConfigError):
         load_config(None, ["train.context_negatives=0"])
+    with pytest.raises(ConfigError, match="context_alike"):
+        load_config(None, ["train.context_alike=1.5"])
+
+
+def test_context_alike_draws_the_values_whose_tagsets_carry_the_same_other_keys(monkeypatch):
+    from tagbert.training import context_values
+
+    monkeypatch.setattr(context_values, "ALIKE_TOP", 1)
+    cfg = load_config("configs/tiny.yaml", ["data.heldout_families=[uk]"])
+    extra = {"restaurant": "cuisine=thai;outdoor_seating=yes", "cafe": "cuisine=coffee_shop;outdoor_seating=no",
+             "school": "capacity=40", "pharmacy": "dispensing=yes", "bank": "atm=yes"}
+    bases = [parse(f"amenity={v};{tags};level={i}") for v, tags in extra.items() for i in range(5)]
+    values = {"amenity": list(extra)}
+
+    def restaurant_negatives(alike):
+        batches = ContextValueBatches(cfg, M, 25, 2, bases=bases, seed=0, values=values, alike=alike)
+        rows = []
+        for _ in range(10):
+            anchors, columns = batches.draw()
+            n = len(anchors)
+            rows += [{parse(t)["amenity"] for t in columns[n + 2 * i:n + 2 * i + 2]}
+                     for i, pos in enumerate(columns[:n]) if parse(pos)["amenity"] == "restaurant"]
+        return batches, rows
+
+    near, rows = restaurant_negatives(0.5)
+    # 'level' is on every value's tagsets, so only cafe shares what sets a restaurant apart
+    assert near.alike["amenity"]["restaurant"][0] == "cafe" and near.alike["amenity"]["school"][0] != "cafe"
+    assert len(rows) == 50 and all("cafe" in r and len(r) == 2 for r in rows)
+    _, uniform = restaurant_negatives(0.0)
+    assert 0 < sum("cafe" in r for r in uniform) < len(uniform)
 
 
 def test_the_side_terms_are_logged_as_their_means_since_the_last_log(batch):

@@ -109,7 +109,7 @@ def from_dict(cls: type[T], data: dict, path: str = "") -> T:
 OMITTED_AT_DEFAULT = {"train": {"init_from": "", "init_hinge": 0.0, "bare_values": 0, "bare_values_weight": 1.0,
                                 "key_memory": 0, "key_memory_weight": 1.0, "key_memory_start": -1,
                                 "context_values": 0, "context_negatives": 4, "context_values_weight": 1.0,
-                                "context_roads": False}}
+                                "context_roads": False, "context_alike": 0.0}}
 
 
 def to_dict(cfg: Any) -> dict:

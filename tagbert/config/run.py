@@ -56,7 +56,7 @@ class TrainConfig(Checked):
              "mixed_precision": one_of("no", "fp16", "bf16"), "init_hinge": AT_LEAST_0,
              "bare_values": AT_LEAST_0, "bare_values_weight": AT_LEAST_0, "key_memory": AT_LEAST_0,
              "key_memory_weight": AT_LEAST_0, "context_values": AT_LEAST_0, "context_negatives": AT_LEAST_1,
-             "context_values_weight": AT_LEAST_0}
+             "context_values_weight": AT_LEAST_0, "context_alike": FRACTION}
 
     loss: str = "cached"
     """``cached`` (GradCache: memory set by mini_batch_size) or ``plain`` MNRL, each anchor ->
@@ -127,6 +127,9 @@ class TrainConfig(Checked):
     context_negatives: int = 4
     """Other values per tagset in the in-context value term."""
     context_values_weight: float = 1.0
+    context_alike: float = 0.0
+    """Share of those other values drawn in proportion to how many of the tagset's other keys
+    their own tagsets carry (``cafe`` for a restaurant with ``cuisine``), not uniformly."""
     context_roads: bool = False
     """The in-context value term also swaps ``highway`` and moves one number of each tagset to a
     neighbour (``lanes=2`` -> ``3``), so that class values do not crowd out road attributes."""

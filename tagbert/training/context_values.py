@@ -11,7 +11,12 @@ nothing teaches the encoder to keep it heard. Here each row's
   families excluded, as in its pairs), in shuffled order;
 * positive is the base's relevant tags alone;
 * hard negatives are the positive with the key at ``negatives`` other values, drawn uniformly over
-  the key's values (near-synonyms of the own value left out).
+  the key's values (near-synonyms of the own value left out); with ``alike`` (``train.context_alike``)
+  that share of them is drawn uniformly among the own value's :data:`ALIKE_TOP` values whose
+  tagsets carry the most similar other keys (:meth:`ContextValueBatches.alike_values`: a
+  restaurant's are ``fast_food``, ``cafe``, ``ice_cream``, ``pub``, ``bar``, ...). A key with a
+  hundred values otherwise almost never shows a restaurant its ``cafe`` or ``bar`` twin, the values
+  that share its ``cuisine`` and ``outdoor_seating`` and that it is measured against.
 
 With ``roads`` (``train.context_roads``), ``highway`` is one more key (its values: those of at
 least :data:`ROAD_MIN_COUNT` bases), and every base with a number among its relevant tags
@@ -31,6 +36,7 @@ import random
 from collections import Counter
 from pathlib import Path
 
+import numpy as np
 import torch
 import torch.nn.functional as F
 from torch import Tensor
@@ -41,6 +47,8 @@ from ..tags import Tagset, serialize
 
 ROAD_KEY = "highway"
 ROAD_MIN_COUNT = 20
+ALIKE_TOP = 8
+ALIKE_MIN_BASES = 5
 
 
 def training_bases(run_root: str | Path, matcher: KeyMatcher) -> list[Tagset]:
@@ -57,7 +65,7 @@ class ContextValueBatches:
     """Draws the term's texts, one step at a time (``seed``: a stream of its own)."""
 
     def __init__(self, cfg: RunConfig, matcher: KeyMatcher, size: int, negatives: int, *, bases,
-                 seed: int = 0, values=None, roads: bool = False):
+                 seed: int = 0, values=None, roads: bool = False, alike: float = 0.0):
         from ..evaluation.value_identification import value_synonyms
         from ..synth.irrelevant import IrrelevantTagGenerator
         from .bare_values import trained_class_values
@@ -76,16 +84,48 @@ class ContextValueBatches:
                 if b.get(key) in known[key]:
                     self.by_key.setdefault(key, []).append(b)
         self.keys = sorted(self.by_key)
+        self.alike_share = float(alike)
+        self.alike = {key: self.alike_values(key) for key in self.keys} if alike > 0 else {}
         self.size, self.negatives = int(size), int(negatives)
         self.synonyms = value_synonyms()
         self.gen = IrrelevantTagGenerator(matcher, exclude_families=cfg.data.heldout_families,
                                           value_word_names=cfg.data.value_word_names)
         self.rng = random.Random(f"{seed}:context_values")
 
+    def alike_values(self, key: str) -> dict[str, list[str]]:
+        """For each value of ``key`` with at least :data:`ALIKE_MIN_BASES` bases, its
+        :data:`ALIKE_TOP` values whose bases carry the most similar other keys: the cosine of
+        the values' key profiles (the share of a value's bases that carry each other key, times
+        the key's inverse document frequency over the values)."""
+        rows = self.by_key.get(key, [])
+        sizes = Counter(b[key] for b in rows)
+        vals = sorted(v for v, n in sizes.items() if n >= ALIKE_MIN_BASES)
+        cols = sorted({k for b in rows for k in b if k != key})
+        vi, ki = {v: i for i, v in enumerate(vals)}, {k: i for i, k in enumerate(cols)}
+        counts = np.zeros((len(vals), len(cols)))
+        for b in rows:
+            if b[key] in vi:
+                for k in b:
+                    if k != key:
+                        counts[vi[b[key]], ki[k]] += 1
+        idf = np.log((1 + len(vals)) / (1 + (counts > 0).sum(0))) + 1
+        prof = counts / np.array([sizes[v] for v in vals], dtype=float)[:, None] * idf
+        prof /= np.linalg.norm(prof, axis=1, keepdims=True) + 1e-12
+        sim = prof @ prof.T
+        np.fill_diagonal(sim, 0.0)
+        return {v: [vals[j] for j in np.argsort(-sim[i], kind="stable")[:ALIKE_TOP] if sim[i, j] > 0]
+                for i, v in enumerate(vals)}
+
     def _others(self, key: str, own: str) -> list[str]:
         pairs = self.synonyms.get(key, set())
         pool = [v for v in self.values[key] if v != own and frozenset((own, v)) not in pairs]
-        return self.rng.sample(pool, min(self.negatives, len(pool)))
+        n = min(self.negatives, len(pool))
+        if self.alike_share <= 0:
+            return self.rng.sample(pool, n)
+        near = [v for v in self.alike.get(key, {}).get(own, []) if v in pool]
+        picked = self.rng.sample(near, min(round(n * self.alike_share), len(near)))
+        rest = [v for v in pool if v not in picked]
+        return picked + self.rng.sample(rest, n - len(picked))
 
     def _number_edit(self, b: Tagset) -> list[str]:
         from ..data.value_draws import neighbor_number
@@ -136,4 +176,4 @@ def context_value_batches(cfg: RunConfig, run_root: str | Path) -> ContextValueB
     matcher = run_matcher(run_root)
     return ContextValueBatches(cfg, matcher, cfg.train.context_values, cfg.train.context_negatives,
                                bases=training_bases(run_root, matcher), seed=cfg.train.seed,
-                               roads=cfg.train.context_roads)
+                               roads=cfg.train.context_roads, alike=cfg.train.context_alike)
