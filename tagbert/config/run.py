@@ -128,8 +128,8 @@ class TrainConfig(Checked):
     """Other values per tagset in the in-context value term."""
     context_values_weight: float = 1.0
     context_alike: float = 0.0
-    """Share of those other values drawn in proportion to how many of the tagset's other keys
-    their own tagsets carry (``cafe`` for a restaurant with ``cuisine``), not uniformly."""
+    """Share of those other values drawn among the 8 whose own tagsets carry the most similar
+    other keys (a restaurant's ``fast_food``, ``cafe``, ``bar``, ...), not uniformly."""
     context_roads: bool = False
     """The in-context value term also swaps ``highway`` and moves one number of each tagset to a
     neighbour (``lanes=2`` -> ``3``), so that class values do not crowd out road attributes."""
